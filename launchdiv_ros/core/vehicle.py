@@ -1,0 +1,499 @@
+"""The vehicle model: typed, immutable, validated objects built from a YAML file (SI units).
+
+Conventions (physics.md §1): x runs along the axis from the nose tip (x = 0) aft, metres. Every
+length is in m, mass in kg, rotary inertia in kg·m² (about a diameter, through the station),
+flexural rigidity in N·m², λ (reference_lambda) in N, angles in degrees where the field name
+says ``_deg``. ``docs/vehicle-config.md`` documents every field.
+
+Every object validates itself on construction and raises :class:`ConfigError` naming the field
+(dotted path), the value and the rule; the YAML loader only maps keys to these objects.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from launchdiv_ros.core.errors import ConfigError, UnsupportedError
+from launchdiv_ros.core.geometry import BASE_KINDS, NOSE_SHAPES, nose_radius
+
+FloatArray = NDArray[np.float64]
+
+#: |α| above this is outside the small-angle linear theory: accepted with a warning.
+ALPHA_WARN_DEG = 10.0
+#: |α| above this is refused.
+ALPHA_MAX_DEG = 20.0
+
+
+class ConfigWarning(UserWarning):
+    """A configuration value that is legal but outside the method's comfortable range."""
+
+
+def _number(path: str, value: object, *, integer: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        kind = "an integer" if integer else "a number"
+        raise ConfigError(path, value, f"must be {kind}")
+    if not math.isfinite(value):
+        raise ConfigError(path, value, "must be finite")
+    if integer and value != int(value):
+        raise ConfigError(path, value, "must be an integer")
+    return float(value)
+
+
+def _positive(path: str, value: object) -> float:
+    number = _number(path, value)
+    if number <= 0.0:
+        raise ConfigError(path, value, "must be > 0")
+    return number
+
+
+def _array(path: str, values: object, *, length: int | None = None) -> FloatArray:
+    if isinstance(values, str | bytes) or not isinstance(values, Sequence | np.ndarray):
+        raise ConfigError(path, values, "must be a list of numbers")
+    items = list(values)
+    if length is not None and len(items) != length:
+        raise ConfigError(path, f"<list of {len(items)}>", f"must have {length} values")
+    array = np.array([_number(f"{path}[{i}]", v) for i, v in enumerate(items)], dtype=float)
+    array.setflags(write=False)
+    return array
+
+
+def _choice(path: str, value: object, choices: Sequence[str]) -> str:
+    if value not in choices:
+        raise ConfigError(path, value, f"must be one of {', '.join(choices)}")
+    return str(value)
+
+
+@dataclass(frozen=True)
+class Reference:
+    """Reference quantities: ``diameter`` d_ref (m) and ``area`` A_ref (m², default π d²/4)."""
+
+    diameter: float
+    area: float | None = None
+
+    def __post_init__(self) -> None:
+        _positive("reference.diameter", self.diameter)
+        if self.area is None:
+            object.__setattr__(self, "area", math.pi * self.diameter**2 / 4.0)
+        _positive("reference.area", self.area)
+
+
+@dataclass(frozen=True)
+class Nose:
+    """Nose of the given ``shape`` and ``length`` (m); ``diameter`` is its base (default d_ref)."""
+
+    shape: str
+    length: float
+    diameter: float
+
+    def __post_init__(self) -> None:
+        _choice("geometry.nose.shape", self.shape, NOSE_SHAPES)
+        _positive("geometry.nose.length", self.length)
+        _positive("geometry.nose.diameter", self.diameter)
+
+
+@dataclass(frozen=True)
+class Section:
+    """A conical frustum (or cylinder) of ``length`` m ending at ``aft_diameter`` m."""
+
+    length: float
+    aft_diameter: float
+    index: int = 0
+
+    def __post_init__(self) -> None:
+        _positive(f"geometry.sections[{self.index}].length", self.length)
+        aft = _number(f"geometry.sections[{self.index}].aft_diameter", self.aft_diameter)
+        if aft < 0.0:
+            raise ConfigError(f"geometry.sections[{self.index}].aft_diameter", aft, "must be ≥ 0")
+
+
+@dataclass(frozen=True)
+class Fins:
+    """A set of ``count`` identical trapezoidal fins spaced evenly in roll.
+
+    Lengths in m. ``span`` is the exposed semispan from the body surface; ``sweep_length`` is the
+    axial offset of the tip leading edge aft of the root leading edge; ``root_leading_edge_x`` is
+    measured from the nose tip; ``thickness`` is the maximum thickness of the symmetric section;
+    ``roll_deg`` = 0 puts a fin in the pitch plane (pointing +z).
+    """
+
+    count: int
+    root_chord: float
+    tip_chord: float
+    span: float
+    sweep_length: float
+    root_leading_edge_x: float
+    thickness: float
+    roll_deg: float = 0.0
+
+    def __post_init__(self) -> None:
+        count = _number("geometry.fins.count", self.count, integer=True)
+        if count < 1:
+            raise ConfigError("geometry.fins.count", self.count, "must be ≥ 1")
+        object.__setattr__(self, "count", int(count))
+        _positive("geometry.fins.root_chord", self.root_chord)
+        tip = _number("geometry.fins.tip_chord", self.tip_chord)
+        if tip < 0.0:
+            raise ConfigError("geometry.fins.tip_chord", self.tip_chord, "must be ≥ 0")
+        _positive("geometry.fins.span", self.span)
+        _number("geometry.fins.sweep_length", self.sweep_length)
+        _number("geometry.fins.root_leading_edge_x", self.root_leading_edge_x)
+        _positive("geometry.fins.thickness", self.thickness)
+        if self.thickness >= self.root_chord:
+            raise ConfigError(
+                "geometry.fins.thickness", self.thickness, "must be < root_chord (a thin section)"
+            )
+        _number("geometry.fins.roll_deg", self.roll_deg)
+
+    @property
+    def trailing_edge_x(self) -> float:
+        """Axial position of the root trailing edge, m from the nose tip."""
+        return self.root_leading_edge_x + self.root_chord
+
+    @property
+    def mid_chord_length(self) -> float:
+        """Length of the mid-chord line from root to tip, m (Barrowman's l_f)."""
+        dx = self.sweep_length + 0.5 * (self.tip_chord - self.root_chord)
+        return math.hypot(dx, self.span)
+
+
+@dataclass(frozen=True, eq=False)
+class Geometry:
+    """The axisymmetric body and its optional fins.
+
+    Either a ``nose`` plus ``sections`` (built outline) or an explicit ``profile_x`` /
+    ``profile_radius`` outline (m) is given. ``base`` is ``flat`` (a base face, with a wake
+    shed from its edge) or ``closed`` (the outline returns to the axis).
+    """
+
+    nose: Nose | None = None
+    sections: tuple[Section, ...] = ()
+    profile_x: FloatArray | None = None
+    profile_radius: FloatArray | None = None
+    base: str = "flat"
+    fins: Fins | None = None
+
+    def __post_init__(self) -> None:
+        built = self.nose is not None
+        explicit = self.profile_x is not None or self.profile_radius is not None
+        if built == explicit:
+            raise ConfigError("geometry", "<nose and profile>" if built else "<neither>",
+                              "give either nose (+ sections) or profile, not both")
+        base_path = "geometry.profile.base" if explicit else "geometry.base"
+        _choice(base_path, self.base, BASE_KINDS)
+        if explicit:
+            self._check_profile()
+        else:
+            self._check_sections()
+        if self.fins is not None:
+            self._check_fins(self.fins)
+
+    def _check_profile(self) -> None:
+        if self.profile_x is None or self.profile_radius is None:
+            raise ConfigError("geometry.profile", "<incomplete>", "needs both x and radius")
+        x = _array("geometry.profile.x", self.profile_x)
+        r = _array("geometry.profile.radius", self.profile_radius, length=x.size)
+        object.__setattr__(self, "profile_x", x)
+        object.__setattr__(self, "profile_radius", r)
+        if x.size < 3:
+            raise ConfigError("geometry.profile.x", f"<list of {x.size}>", "needs ≥ 3 points")
+        if x[0] != 0.0:
+            raise ConfigError("geometry.profile.x[0]", x[0], "must be 0 (the nose tip)")
+        for i in range(1, x.size):
+            if x[i] <= x[i - 1]:
+                raise ConfigError(f"geometry.profile.x[{i}]", x[i], "must be strictly increasing")
+        for i, value in enumerate(r):
+            if value < 0.0:
+                raise ConfigError(f"geometry.profile.radius[{i}]", value, "must be ≥ 0")
+        if r[0] != 0.0:
+            raise ConfigError("geometry.profile.radius[0]", r[0], "must be 0 (a pointed or round tip)")
+        if np.any(r[1:-1] <= 0.0):
+            i = int(np.flatnonzero(r[1:-1] <= 0.0)[0]) + 1
+            raise ConfigError(f"geometry.profile.radius[{i}]", r[i], "must be > 0 inside the body")
+        last = x.size - 1
+        if self.base == "closed" and r[-1] != 0.0:
+            raise ConfigError(f"geometry.profile.radius[{last}]", r[-1], "must be 0 for base: closed")
+        if self.base == "flat" and r[-1] <= 0.0:
+            raise ConfigError(f"geometry.profile.radius[{last}]", r[-1], "must be > 0 for base: flat")
+
+    def _check_sections(self) -> None:
+        last = len(self.sections) - 1
+        for section in self.sections[:-1]:
+            if section.aft_diameter <= 0.0:
+                raise ConfigError(f"geometry.sections[{section.index}].aft_diameter",
+                                  section.aft_diameter, "must be > 0 (only the last may close)")
+        end = self.sections[-1].aft_diameter if self.sections else self.nose.diameter  # type: ignore[union-attr]
+        path = f"geometry.sections[{last}].aft_diameter" if self.sections else "geometry.base"
+        if self.base == "closed" and end != 0.0:
+            raise ConfigError(path, end, "must be 0 for base: closed (the body ends on the axis)")
+        if self.base == "flat" and end <= 0.0:
+            raise ConfigError(path, end, "must be > 0 for base: flat")
+
+    def _check_fins(self, fins: Fins) -> None:
+        if fins.root_leading_edge_x < 0.0 or fins.trailing_edge_x > self.length + 1e-12:
+            raise ConfigError(
+                "geometry.fins.root_leading_edge_x", fins.root_leading_edge_x,
+                f"fin root [{fins.root_leading_edge_x:g}, {fins.trailing_edge_x:g}] m must lie on "
+                f"the body [0, {self.length:g}] m",
+            )
+        root = self.radius(np.array([fins.root_leading_edge_x, fins.trailing_edge_x]))
+        if np.any(root <= 0.0):
+            raise ConfigError("geometry.fins.root_leading_edge_x", fins.root_leading_edge_x,
+                              "fin root must sit where the body radius is > 0")
+
+    @cached_property
+    def outline(self) -> tuple[FloatArray, FloatArray]:
+        """Breakpoints (x, r) of the outline, m; r is linear between them except in the nose."""
+        if self.profile_x is not None and self.profile_radius is not None:
+            return self.profile_x, self.profile_radius
+        assert self.nose is not None
+        xs = [0.0, self.nose.length]
+        rs = [0.0, self.nose.diameter / 2.0]
+        for section in self.sections:
+            xs.append(xs[-1] + section.length)
+            rs.append(section.aft_diameter / 2.0)
+        return np.array(xs), np.array(rs)
+
+    @property
+    def length(self) -> float:
+        """Overall body length, m."""
+        return float(self.outline[0][-1])
+
+    @property
+    def base_radius(self) -> float:
+        """Radius of the base face, m (0 for a closed body)."""
+        return float(self.outline[1][-1])
+
+    @property
+    def max_diameter(self) -> float:
+        """Largest body diameter, m."""
+        return float(2.0 * np.max(self.radius(np.linspace(0.0, self.length, 2001))))
+
+    @property
+    def shoulders(self) -> FloatArray:
+        """Axial positions (m) where the outline slope jumps: mesh clustering targets."""
+        return self.outline[0][1:-1].copy()
+
+    def radius(self, x: ArrayLike) -> FloatArray:
+        """Body radius r(x), m, at axial stations x (m from the nose tip); 0 outside the body."""
+        xs = np.asarray(x, dtype=float)
+        px, pr = self.outline
+        r = np.interp(xs, px, pr, left=0.0, right=0.0)
+        if self.nose is not None:
+            in_nose = (xs >= 0.0) & (xs <= self.nose.length)
+            r = np.where(in_nose, nose_radius(self.nose.shape, self.nose.length,
+                                              self.nose.diameter / 2.0, xs), r)
+        return r
+
+
+@dataclass(frozen=True, eq=False)
+class Structure:
+    """The lumped structural model (physics.md §2).
+
+    ``x`` (m, strictly increasing, on the body): station positions; ``mass`` (kg, > 0) and
+    ``rotary_inertia`` (kg·m², ≥ 0, about a diameter through the station) are lumped there;
+    ``flexural_rigidity`` (N·m², > 0) is EI of each massless span, len(x) − 1 of them.
+    Arrays are read-only float64.
+    """
+
+    x: FloatArray
+    mass: FloatArray
+    rotary_inertia: FloatArray
+    flexural_rigidity: FloatArray
+
+    def __post_init__(self) -> None:
+        x = _array("structure.stations.x", self.x)
+        if x.size < 2:
+            raise ConfigError("structure.stations.x", f"<list of {x.size}>", "needs ≥ 2 stations")
+        n = x.size
+        mass = _array("structure.stations.mass", self.mass, length=n)
+        inertia = _array("structure.stations.rotary_inertia", self.rotary_inertia, length=n)
+        rigidity = _array("structure.flexural_rigidity", self.flexural_rigidity, length=n - 1)
+        for i in range(1, n):
+            if x[i] <= x[i - 1]:
+                raise ConfigError(f"structure.stations.x[{i}]", x[i], "must be strictly increasing")
+        for name, values, rule in (("stations.mass", mass, "> 0"),
+                                   ("stations.rotary_inertia", inertia, ">= 0"),
+                                   ("flexural_rigidity", rigidity, "> 0")):
+            bad = values < 0.0 if rule == ">= 0" else values <= 0.0
+            if np.any(bad):
+                i = int(np.flatnonzero(bad)[0])
+                raise ConfigError(f"structure.{name}[{i}]", values[i], f"must be {rule}")
+        for attr, values in (("x", x), ("mass", mass), ("rotary_inertia", inertia),
+                             ("flexural_rigidity", rigidity)):
+            object.__setattr__(self, attr, values)
+
+    @property
+    def station_count(self) -> int:
+        return int(self.x.size)
+
+    @property
+    def total_mass(self) -> float:
+        """Σ m_j, kg."""
+        return float(np.sum(self.mass))
+
+    @property
+    def centre_of_mass(self) -> float:
+        """x_cg = Σ m_j x_j / Σ m_j, m from the nose tip."""
+        return float(np.dot(self.mass, self.x) / self.total_mass)
+
+    @property
+    def pitch_inertia(self) -> float:
+        """Pitch moment of inertia about the centre of mass, kg·m²: Σ m (x − x_cg)² + Σ J."""
+        arm = self.x - self.centre_of_mass
+        return float(np.dot(self.mass, arm * arm) + np.sum(self.rotary_inertia))
+
+    @property
+    def degrees_of_freedom(self) -> int:
+        """2 per station with rotary inertia > 0, 1 where it is 0 (physics.md §2)."""
+        return int(self.x.size + np.count_nonzero(self.rotary_inertia > 0.0))
+
+
+@dataclass(frozen=True)
+class Flight:
+    """Flight condition: ``mach`` (0 ≤ M < 1), ``alpha_deg`` (gust incidence α0, deg) and
+    ``reference_lambda`` (operating λ = q∞·A_ref, N, the margin's reference)."""
+
+    mach: float
+    alpha_deg: float
+    reference_lambda: float
+
+    def __post_init__(self) -> None:
+        mach = _number("flight.mach", self.mach)
+        if mach < 0.0:
+            raise ConfigError("flight.mach", self.mach, "must be ≥ 0")
+        if mach >= 1.0:
+            raise UnsupportedError(
+                f"flight.mach = {mach:g}: not supported, the panel solver is subsonic (M < 1)")
+        _check_alpha("flight.alpha_deg", self.alpha_deg)
+        _positive("flight.reference_lambda", self.reference_lambda)
+
+
+def _check_alpha(path: str, value: object) -> float:
+    alpha = _number(path, value)
+    if abs(alpha) > ALPHA_MAX_DEG:
+        raise ConfigError(path, value, f"|α| must be ≤ {ALPHA_MAX_DEG:g}° (small-angle theory)")
+    if abs(alpha) > ALPHA_WARN_DEG:
+        warnings.warn(f"{path} = {alpha:g}: above {ALPHA_WARN_DEG:g}°, outside the small-angle "
+                      "range of the linear theory", ConfigWarning, stacklevel=3)
+    if alpha == 0.0:
+        raise ConfigError(path, value, "must be ≠ 0 (the gust incidence drives the response)")
+    return alpha
+
+
+@dataclass(frozen=True)
+class Analysis:
+    """Time stepping and sweep settings (paper defaults).
+
+    ``time_step`` Δt (s), ``end_time`` (s), ``compare_time`` t_compare (s, ≤ end_time) where Δφ
+    is read, ``modes`` retained (rigid two included), ``lambda_values`` (N, increasing, > 0),
+    ``alpha_study_deg`` (deg).
+    """
+
+    time_step: float = 0.001
+    end_time: float = 0.018
+    compare_time: float = 0.015
+    modes: int = 9
+    lambda_values: tuple[float, ...] = (8000.0, 8500.0, 9000.0)
+    alpha_study_deg: tuple[float, ...] = (1.0, 2.0, 5.0)
+
+    def __post_init__(self) -> None:
+        step = _positive("analysis.time_step", self.time_step)
+        end = _positive("analysis.end_time", self.end_time)
+        compare = _positive("analysis.compare_time", self.compare_time)
+        if step > end:
+            raise ConfigError("analysis.time_step", self.time_step, f"must be ≤ end_time ({end:g} s)")
+        if compare > end:
+            raise ConfigError("analysis.compare_time", self.compare_time,
+                              f"must be ≤ end_time ({end:g} s)")
+        modes = _number("analysis.modes", self.modes, integer=True)
+        if modes < 2:
+            raise ConfigError("analysis.modes", self.modes, "must be ≥ 2 (the two rigid modes)")
+        object.__setattr__(self, "modes", int(modes))
+        lambdas = tuple(float(v) for v in _array("analysis.lambda_sweep", self.lambda_values))
+        if not lambdas:
+            raise ConfigError("analysis.lambda_sweep", "<empty>", "needs at least one λ")
+        for i, value in enumerate(lambdas):
+            if value <= 0.0:
+                raise ConfigError(f"analysis.lambda_sweep[{i}]", value, "must be > 0")
+            if i and value <= lambdas[i - 1]:
+                raise ConfigError(f"analysis.lambda_sweep[{i}]", value, "must be increasing")
+        object.__setattr__(self, "lambda_values", lambdas)
+        alphas = _array("analysis.alpha_study_deg", self.alpha_study_deg)
+        for i, value in enumerate(alphas):
+            _check_alpha(f"analysis.alpha_study_deg[{i}]", value)
+        object.__setattr__(self, "alpha_study_deg", tuple(float(v) for v in alphas))
+
+
+@dataclass(frozen=True, eq=False)
+class Vehicle:
+    """A complete, validated vehicle description (see ``docs/vehicle-config.md``)."""
+
+    name: str
+    reference: Reference
+    geometry: Geometry
+    structure: Structure
+    flight: Flight
+    analysis: Analysis = field(default_factory=Analysis)
+    source: str = ""
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name.strip():
+            raise ConfigError("name", self.name, "must be a non-empty string")
+        length = self.geometry.length
+        x = self.structure.x
+        for i in (0, x.size - 1):
+            if x[i] < 0.0 or x[i] > length + 1e-12:
+                raise ConfigError(f"structure.stations.x[{i}]", x[i],
+                                  f"must lie on the body [0, {length:g}] m")
+        if self.analysis.modes > self.structure.degrees_of_freedom:
+            raise ConfigError("analysis.modes", self.analysis.modes,
+                              f"must be ≤ the {self.structure.degrees_of_freedom} degrees of "
+                              "freedom of the structure")
+
+    @property
+    def slenderness(self) -> float:
+        """Fineness ratio L/d_ref."""
+        return self.geometry.length / self.reference.diameter
+
+    def summary(self) -> dict[str, object]:
+        """A JSON-ready summary (SI units, keys carry the unit)."""
+        s = self.structure
+        return {
+            "name": self.name,
+            "length_m": self.geometry.length,
+            "reference_diameter_m": self.reference.diameter,
+            "reference_area_m2": self.reference.area,
+            "length_to_diameter": self.slenderness,
+            "total_mass_kg": s.total_mass,
+            "centre_of_mass_m": s.centre_of_mass,
+            "pitch_inertia_kg_m2": s.pitch_inertia,
+            "station_count": s.station_count,
+            "degrees_of_freedom": s.degrees_of_freedom,
+            "fins": 0 if self.geometry.fins is None else self.geometry.fins.count,
+            "mach": self.flight.mach,
+            "reference_lambda_N": self.flight.reference_lambda,
+            "stations": [
+                {"x_m": float(s.x[i]), "mass_kg": float(s.mass[i]),
+                 "rotary_inertia_kg_m2": float(s.rotary_inertia[i]),
+                 "flexural_rigidity_aft_N_m2": (float(s.flexural_rigidity[i])
+                                                if i < s.x.size - 1 else None)}
+                for i in range(s.station_count)
+            ],
+        }
+
+
+def load_vehicle(path: str) -> Vehicle:
+    """Load and validate a vehicle YAML file (see ``docs/vehicle-config.md``).
+
+    Raises :class:`launchdiv_ros.core.errors.InputError` (ConfigError) on any rule broken.
+    """
+    from launchdiv_ros.core.config_yaml import read_vehicle_file
+
+    return read_vehicle_file(path)

@@ -1,0 +1,1 @@
+../../config/sample_vehicle.yaml

@@ -1,0 +1,70 @@
+"""ament_python package launchdiv_ros.
+
+Every Python dependency is declared here once, pinned to a compatible range; the Makefile
+and colcon both install from this file.
+"""
+
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE = "launchdiv_ros"
+
+RUNTIME = [
+    "ros-jazzy-rclpy>=7.1,<8",
+    "ros-jazzy-common-interfaces>=5.3,<6",
+    "ros-jazzy-rmw-fastrtps-cpp>=8.4,<9",
+    "numpy>=1.26,<3",
+    "scipy>=1.11,<2",
+    "mcap>=1.2,<2",
+    "mcap-ros2-support>=0.5,<1",
+    "pyyaml>=6.0,<7",
+    "ruamel.yaml>=0.18,<0.20",
+    "matplotlib>=3.8,<4",
+    "tqdm>=4.66,<5",
+    "foxglove-sdk>=0.30,<0.31",
+]
+TEST = [
+    "pytest>=8,<10",
+    "ruff>=0.6,<1",
+    "rosbags>=0.10,<0.12",
+    "websockets>=12,<18",
+    "colcon-core>=0.17,<0.22",
+    "colcon-ros>=0.5,<0.6",
+    "colcon-python-setup-py>=0.2.8,<0.3",
+]
+VALIDATION = ["rocketpy>=1.10,<2"]
+
+NODES = [
+    "panel_loads_node",
+    "modal_basis_node",
+    "structural_response_node",
+    "divergence_monitor_node",
+    "recorder_node",
+]
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(exclude=["test", "test.*"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+        (f"share/{PACKAGE}/config", glob("config/*.yaml") + glob("config/*.json")),
+        (f"share/{PACKAGE}/launch", glob("launch/*.launch.py")),
+    ],
+    package_data={PACKAGE: ["data/*.yaml"]},
+    include_package_data=True,
+    install_requires=RUNTIME,
+    extras_require={"test": TEST, "validation": VALIDATION},
+    python_requires=">=3.11,<3.13",
+    zip_safe=True,
+    maintainer="launchdiv_ros maintainers",
+    maintainer_email="maintainers@launchdiv.invalid",
+    description="Aeroelastic divergence of slender unguided launch vehicles as a ROS 2 service.",
+    license="Apache-2.0",
+    entry_points={
+        "console_scripts": [f"launchdiv = {PACKAGE}.cli:main"]
+        + [f"{node} = {PACKAGE}.nodes.{node}:main" for node in NODES],
+    },
+)
