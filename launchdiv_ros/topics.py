@@ -1,0 +1,192 @@
+"""The launchdiv message contract: topic names, types, QoS and field conventions.
+
+Every node, the recorder, the replay and the offline analyzer import their names from here, so the
+contract lives in one place (documented field by field in docs/interfaces.md). This module does
+not import rclpy: the QoS profiles are described as plain data (:class:`QosSpec`) and turned into
+``rclpy.qos.QoSProfile`` objects by :func:`qos_profile` only when a node asks for one.
+
+Standard interfaces only:
+
+- LOADS        std_msgs/Float64MultiArray  dims station × ``x_m,cn_alpha_per_rad,cm_alpha_per_rad``
+- FREQUENCIES  std_msgs/Float64MultiArray  dim mode, rad/s
+- MODES        std_msgs/Float64MultiArray  dims mode × station × ``x_m,deflection,slope``
+- RUN_INFO     diagnostic_msgs/DiagnosticStatus, one per run start
+- STATE        sensor_msgs/JointState, one per time step (stamp = simulation time since the gust)
+- STATUS       diagnostic_msgs/DiagnosticArray, the monitor's verdicts
+- UNSTABLE     std_msgs/Bool, latched
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Literal
+
+NAMESPACE = "/launchdiv"
+
+LOADS = "/launchdiv/aero/loads"
+FREQUENCIES = "/launchdiv/structure/frequencies"
+MODES = "/launchdiv/structure/modes"
+RUN_INFO = "/launchdiv/response/run_info"
+STATE = "/launchdiv/response/state"
+STATUS = "/launchdiv/divergence/status"
+UNSTABLE = "/launchdiv/divergence/unstable"
+
+# ROS 2 type names as they appear in a bag / `ros2 topic info` (package/msg/Name).
+FLOAT64_MULTI_ARRAY = "std_msgs/msg/Float64MultiArray"
+DIAGNOSTIC_STATUS = "diagnostic_msgs/msg/DiagnosticStatus"
+DIAGNOSTIC_ARRAY = "diagnostic_msgs/msg/DiagnosticArray"
+JOINT_STATE = "sensor_msgs/msg/JointState"
+BOOL = "std_msgs/msg/Bool"
+
+TOPIC_TYPES: dict[str, str] = {
+    LOADS: FLOAT64_MULTI_ARRAY,
+    FREQUENCIES: FLOAT64_MULTI_ARRAY,
+    MODES: FLOAT64_MULTI_ARRAY,
+    RUN_INFO: DIAGNOSTIC_STATUS,
+    STATE: JOINT_STATE,
+    STATUS: DIAGNOSTIC_ARRAY,
+    UNSTABLE: BOOL,
+}
+TOPICS: tuple[str, ...] = tuple(TOPIC_TYPES)
+
+# --- array layouts -------------------------------------------------------------------------
+# Float64MultiArray layouts are row-major with data_offset 0; the dim labels are part of the
+# contract and a message whose labels or sizes differ is malformed (logged and skipped).
+LOADS_DIMS: tuple[str, str] = ("station", "x_m,cn_alpha_per_rad,cm_alpha_per_rad")
+LOADS_FIELDS: tuple[str, ...] = ("x_m", "cn_alpha_per_rad", "cm_alpha_per_rad")
+FREQUENCIES_DIMS: tuple[str] = ("mode",)
+MODES_DIMS: tuple[str, str, str] = ("mode", "station", "x_m,deflection,slope")
+MODES_FIELDS: tuple[str, ...] = ("x_m", "deflection", "slope")
+
+# --- key/value conventions ------------------------------------------------------------------
+# RUN_INFO: DiagnosticStatus.values, all as decimal strings (repr of the float: exact round trip).
+RUN_INFO_NAME = "launchdiv/response/run"
+RUN_INFO_KEYS: tuple[str, ...] = (
+    "run_id",
+    "lambda_N",
+    "alpha_deg",
+    "time_step_s",
+    "end_time_s",
+    "compare_time_s",
+    # additions beyond the issue's list, so a monitor knows when a sweep is complete
+    "sweep_id",
+    "run_index",
+    "run_count",
+    "reference_lambda_N",
+    "station_count",
+    "method",
+)
+
+# STATUS: one DiagnosticStatus per finished (or stale) run, then one for the sweep.
+RUN_STATUS_PREFIX = "launchdiv/divergence/run/"
+SWEEP_STATUS_PREFIX = "launchdiv/divergence/sweep/"
+RUN_STATUS_KEYS: tuple[str, ...] = (
+    "run_id",
+    "lambda_N",
+    "alpha_deg",
+    "compare_time_s",
+    "phi_nose_rad",
+    "phi_tail_rad",
+    "phi_average_rad",
+    "phi_initial_rad",
+    "delta_phi_rad",
+    "state",
+    "samples",
+    "lost_samples",
+)
+SWEEP_STATUS_KEYS: tuple[str, ...] = (
+    "sweep_id",
+    "lambda_div_N",
+    "margin_percent",
+    "bracketed",
+    "reference_lambda_N",
+    "alpha_deg",
+    "runs_done",
+    "run_count",
+    "complete",
+    "state",
+)
+# values of the "state" key
+STATE_STABLE = "stable"
+STATE_UNSTABLE = "unstable"
+STATE_STALE = "stale"
+SWEEP_RUNNING = "running"
+SWEEP_COMPLETE = "complete"
+SWEEP_STALE = "stale"
+
+# diagnostic_msgs/DiagnosticStatus levels (bytes in the message; mirrored here to avoid rclpy).
+LEVEL_OK = 0
+LEVEL_WARN = 1
+LEVEL_ERROR = 2
+LEVEL_STALE = 3
+
+
+def station_names(count: int) -> list[str]:
+    """JointState.name for ``count`` stations, nose first: station_00, station_01, …"""
+    width = max(2, len(str(max(count - 1, 0))))
+    return [f"station_{j:0{width}d}" for j in range(count)]
+
+
+# --- QoS --------------------------------------------------------------------------------------
+# STATE is published every step; a reader must hold the whole backlog a slow moment can build.
+# 10,000 samples covers one second of the 10 kHz streaming benchmark.
+STATE_DEPTH = 10_000
+RUN_INFO_DEPTH = 100
+STATUS_DEPTH = 100
+
+
+@dataclass(frozen=True)
+class QosSpec:
+    """A QoS profile as plain data (no rclpy import): reliability, durability, keep-last depth."""
+
+    reliability: Literal["reliable", "best_effort"]
+    durability: Literal["transient_local", "volatile"]
+    depth: int
+
+    @property
+    def latched(self) -> bool:
+        """True for transient local: a late subscriber gets the last ``depth`` samples."""
+        return self.durability == "transient_local"
+
+
+LATCHED = QosSpec("reliable", "transient_local", 1)
+TOPIC_QOS: dict[str, QosSpec] = {
+    LOADS: LATCHED,
+    FREQUENCIES: LATCHED,
+    MODES: LATCHED,
+    # Run starts are few; transient local so a subscriber that matches a moment late still
+    # learns the run it is about to receive samples of.
+    RUN_INFO: QosSpec("reliable", "transient_local", RUN_INFO_DEPTH),
+    STATE: QosSpec("reliable", "volatile", STATE_DEPTH),
+    STATUS: QosSpec("reliable", "transient_local", STATUS_DEPTH),
+    UNSTABLE: LATCHED,
+}
+
+
+def qos_profile(topic: str) -> Any:
+    """The rclpy QoSProfile of a launchdiv topic (imports rclpy; call after rosenv.prepare())."""
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    spec = TOPIC_QOS[topic]
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=spec.depth,
+        reliability=(
+            ReliabilityPolicy.RELIABLE
+            if spec.reliability == "reliable"
+            else ReliabilityPolicy.BEST_EFFORT
+        ),
+        durability=(
+            DurabilityPolicy.TRANSIENT_LOCAL
+            if spec.durability == "transient_local"
+            else DurabilityPolicy.VOLATILE
+        ),
+    )
+
+
+def message_class(topic: str) -> Any:
+    """The rclpy message class of a launchdiv topic (imports the message package)."""
+    import importlib
+
+    package, _, name = TOPIC_TYPES[topic].split("/")
+    return getattr(importlib.import_module(f"{package}.msg"), name)
