@@ -32,7 +32,8 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="launchdiv", description=__doc__.splitlines()[0])
+    parser = _Parser(prog="launchdiv", description="Aeroelastic divergence of slender unguided "
+                     "launch vehicles: panel loads, TMM modes, gust response, λ_div.")
     parser.add_argument("--version", action="version", version=f"launchdiv {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name in SUBCOMMANDS:

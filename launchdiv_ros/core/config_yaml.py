@@ -40,7 +40,8 @@ def _mapping(path: str, value: object, allowed: set[str], required: set[str]) ->
     for key in value:
         if key not in allowed:
             near = difflib.get_close_matches(str(key), sorted(allowed), n=1, cutoff=0.5)
-            hint = f"; did you mean {near[0]!r}?" if near else f"; valid: {', '.join(sorted(allowed))}"
+            valid = ", ".join(sorted(allowed))
+            hint = f"; did you mean {near[0]!r}?" if near else f"; valid: {valid}"
             full = f"{path}.{key}" if path else str(key)
             raise ConfigError(full, "<unknown key>", f"not a valid field{hint}")
     for key in sorted(required):
@@ -67,7 +68,8 @@ def _geometry(raw: object, reference: Reference) -> Geometry:
     if "nose" not in g:
         raise ConfigError("geometry.nose", "<missing>", "is required (or give geometry.profile)")
     n = _mapping("geometry.nose", g["nose"], {"shape", "length", "diameter"}, {"shape", "length"})
-    nose = Nose(shape=n["shape"], length=n["length"], diameter=n.get("diameter", reference.diameter))
+    nose = Nose(shape=n["shape"], length=n["length"],
+                diameter=n.get("diameter", reference.diameter))
     raw_sections = g.get("sections", [])
     if not isinstance(raw_sections, list):
         raise ConfigError("geometry.sections", raw_sections, "must be a list of sections")
@@ -130,7 +132,8 @@ def vehicle_from_mapping(data: object, source: str = "") -> Vehicle:
     structure = _structure(top["structure"])
     f = _mapping("flight", top["flight"], {"mach", "alpha_deg", "reference_lambda"},
                  {"mach", "alpha_deg", "reference_lambda"})
-    flight = Flight(mach=f["mach"], alpha_deg=f["alpha_deg"], reference_lambda=f["reference_lambda"])
+    flight = Flight(mach=f["mach"], alpha_deg=f["alpha_deg"],
+                    reference_lambda=f["reference_lambda"])
     analysis = _analysis(top["analysis"]) if "analysis" in top else Analysis()
     return Vehicle(name=top["name"], reference=reference, geometry=geometry, structure=structure,
                    flight=flight, analysis=analysis, source=source)

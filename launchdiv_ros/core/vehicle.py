@@ -212,15 +212,18 @@ class Geometry:
             if value < 0.0:
                 raise ConfigError(f"geometry.profile.radius[{i}]", value, "must be ≥ 0")
         if r[0] != 0.0:
-            raise ConfigError("geometry.profile.radius[0]", r[0], "must be 0 (a pointed or round tip)")
+            raise ConfigError("geometry.profile.radius[0]", r[0],
+                              "must be 0 (a pointed or round tip)")
         if np.any(r[1:-1] <= 0.0):
             i = int(np.flatnonzero(r[1:-1] <= 0.0)[0]) + 1
             raise ConfigError(f"geometry.profile.radius[{i}]", r[i], "must be > 0 inside the body")
         last = x.size - 1
         if self.base == "closed" and r[-1] != 0.0:
-            raise ConfigError(f"geometry.profile.radius[{last}]", r[-1], "must be 0 for base: closed")
+            raise ConfigError(f"geometry.profile.radius[{last}]", r[-1],
+                              "must be 0 for base: closed")
         if self.base == "flat" and r[-1] <= 0.0:
-            raise ConfigError(f"geometry.profile.radius[{last}]", r[-1], "must be > 0 for base: flat")
+            raise ConfigError(f"geometry.profile.radius[{last}]", r[-1],
+                              "must be > 0 for base: flat")
 
     def _check_sections(self) -> None:
         last = len(self.sections) - 1
@@ -408,7 +411,8 @@ class Analysis:
         end = _positive("analysis.end_time", self.end_time)
         compare = _positive("analysis.compare_time", self.compare_time)
         if step > end:
-            raise ConfigError("analysis.time_step", self.time_step, f"must be ≤ end_time ({end:g} s)")
+            raise ConfigError("analysis.time_step", self.time_step,
+                              f"must be ≤ end_time ({end:g} s)")
         if compare > end:
             raise ConfigError("analysis.compare_time", self.compare_time,
                               f"must be ≤ end_time ({end:g} s)")

@@ -1,0 +1,42 @@
+"""``launchdiv validate CONFIG [--json]``: check a vehicle file and summarise it."""
+
+from __future__ import annotations
+
+import argparse
+
+from launchdiv_ros.cli.common import add_config_argument, add_json_flag, load_config, print_json
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser(
+        "validate", help="check a vehicle file and print its summary",
+        description="Validate a vehicle YAML file: length, L/D, mass, centre of mass, pitch "
+                    "inertia and the station table, or the first rule it breaks (exit 2).")
+    add_config_argument(p)
+    add_json_flag(p)
+    p.set_defaults(handler=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    vehicle = load_config(args.config)
+    summary = vehicle.summary()
+    if args.json:
+        print_json(summary)
+        return 0
+    print(f"{vehicle.name}: valid")
+    print(f"  length               {summary['length_m']:.4g} m")
+    print(f"  reference diameter   {summary['reference_diameter_m']:.4g} m "
+          f"(area {summary['reference_area_m2']:.5g} m²)")
+    print(f"  L/D                  {summary['length_to_diameter']:.3g}")
+    print(f"  total mass           {summary['total_mass_kg']:.4g} kg")
+    print(f"  centre of mass       {summary['centre_of_mass_m']:.4g} m from the nose tip")
+    print(f"  pitch inertia (cg)   {summary['pitch_inertia_kg_m2']:.4g} kg·m²")
+    print(f"  fins                 {summary['fins']}")
+    print(f"  degrees of freedom   {summary['degrees_of_freedom']}")
+    print("   #      x [m]   mass [kg]   J [kg·m²]   EI aft [N·m²]")
+    for i, st in enumerate(summary["stations"]):  # type: ignore[arg-type]
+        ei = st["flexural_rigidity_aft_N_m2"]
+        ei_text = f"{ei:13.4g}" if ei is not None else "            -"
+        print(f"  {i:2d} {st['x_m']:10.4f} {st['mass_kg']:11.4g} "
+              f"{st['rotary_inertia_kg_m2']:11.4g} {ei_text}")
+    return 0
