@@ -1,0 +1,376 @@
+"""Aeroelastic response to a sharp-edged gust by modal superposition (physics.md §4).
+
+Conventions (physics.md §1): x from the nose tip aft (m); deflection y positive up (m); slope
+ψ = ∂y/∂x (rad, a nose-up rotation gives ψ < 0); local incidence α_j = α0 − ψ_j (rad);
+λ = q∞·A_ref (N). The gust hits at t = 0 with the vehicle undeformed and at rest in its own
+frame: q(0) = 0, q̇(0) = 0, α_j(0) = α0.
+
+Each retained mode k obeys q̈_k + ω_k² q_k = Q_k with Q_k = Σ_j (F_j y_jk − M_j ψ_jk). Two ways of
+advancing one step Δt share one stepper:
+
+- ``"held"`` (the paper's method): the loads are evaluated at the local incidence at the start of
+  the step, held constant over it, and every mode is advanced exactly under that constant load.
+  Its global error is first order in Δt (measured in test_response.py and docs/method.md).
+- ``"exact"``: the loads are linear in the state, so the coupled system is linear
+  time-invariant, q̈ + (Ω² + λA) q = λ b α0; its exact one-step propagator is a matrix
+  exponential, so the samples are exact to round-off for any Δt.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Literal, NamedTuple
+
+import numpy as np
+import scipy.linalg
+from numpy.typing import NDArray
+
+from launchdiv_ros.core.errors import InputError
+from launchdiv_ros.core.loads import StationLoads
+
+FloatArray = NDArray[np.float64]
+Method = Literal["held", "exact"]
+METHODS: tuple[str, ...] = ("held", "exact")
+
+# A station list shared by the modal basis and the load slopes must agree to this (m, relative
+# to the vehicle length): both come from the same structure, so only round-off may differ.
+_STATION_RTOL = 1e-9
+
+
+def _frozen(values: Any) -> FloatArray:
+    array = np.array(values, dtype=float)
+    array.setflags(write=False)
+    return array
+
+
+def _finite(
+    name: str, value: float, *, positive: bool = False, non_negative: bool = False
+) -> float:
+    number = float(value)
+    if not math.isfinite(number):
+        raise InputError(f"{name} = {value!r}: must be a finite number")
+    if positive and number <= 0.0:
+        raise InputError(f"{name} = {number:g}: must be > 0")
+    if non_negative and number < 0.0:
+        raise InputError(f"{name} = {number:g}: must be >= 0")
+    return number
+
+
+@dataclass(frozen=True)
+class ModalOperators:
+    """The coupled linear system of the retained modes, per unit λ (physics.md §4).
+
+    Attributes:
+        frequencies: ω_k, rad/s (K,).
+        load_shape: G_kj = C_Nα,j y_jk − d_ref C_mα,j ψ_jk, so Q = λ G α (K, N), m per rad.
+        stiffness: A = G ψᵀ, the aerodynamic stiffness per unit λ (K, K): Q = λ(b α0 − A q).
+        gust: b = G·1, the gust forcing per unit λ and per rad of α0 (K,).
+    """
+
+    frequencies: FloatArray
+    load_shape: FloatArray
+    stiffness: FloatArray
+    gust: FloatArray
+
+
+def check_inputs(basis: Any, loads: StationLoads) -> None:
+    """Check that a modal basis and station load slopes describe the same stations.
+
+    Raises InputError naming the field and the rule when shapes or stations disagree.
+    """
+    x = np.asarray(basis.stations_x, dtype=float)
+    omega = np.asarray(basis.frequencies, dtype=float)
+    shape = (omega.size, x.size)
+    for name in ("deflection", "slope"):
+        got = np.shape(getattr(basis, name))
+        if got != shape:
+            raise InputError(f"basis.{name} shape = {got}: must be (modes, stations) = {shape}")
+    if omega.size == 0:
+        raise InputError("basis.frequencies = []: needs at least one mode")
+    if not np.all(np.isfinite(omega)) or np.any(omega < 0.0):
+        raise InputError(f"basis.frequencies = {omega.tolist()}: must be finite and >= 0 rad/s")
+    if loads.stations_x.shape != x.shape:
+        raise InputError(
+            f"loads.stations_x has {loads.stations_x.size} stations: must match the modal basis "
+            f"({x.size})"
+        )
+    scale = max(float(np.max(np.abs(x))), 1.0)
+    if np.max(np.abs(loads.stations_x - x)) > _STATION_RTOL * scale:
+        raise InputError("loads.stations_x: must equal basis.stations_x (same structure stations)")
+
+
+def modal_operators(basis: Any, loads: StationLoads) -> ModalOperators:
+    """Per-unit-λ aerodynamic stiffness A (K,K) and gust forcing b (K,) of the modal system.
+
+    With F_j = λ C_Nα,j α_j (N, up +) and M_j = λ d_ref C_mα,j α_j (N·m, nose-up +), the modal load
+    is Q_k = Σ_j (F_j y_jk − M_j ψ_jk) (the minus: a nose-up moment works on θ = −ψ), and with
+    α = α0 − ψ: Q = λ (b α0 − A q) (physics.md §4).
+    """
+    check_inputs(basis, loads)
+    deflection = np.asarray(basis.deflection, dtype=float)
+    slope = np.asarray(basis.slope, dtype=float)
+    load_shape = (
+        deflection * loads.cn_alpha[None, :]
+        - loads.reference_length * slope * loads.cm_alpha[None, :]
+    )
+    return ModalOperators(
+        frequencies=_frozen(basis.frequencies),
+        load_shape=_frozen(load_shape),
+        stiffness=_frozen(load_shape @ slope.T),
+        gust=_frozen(load_shape.sum(axis=1)),
+    )
+
+
+class ResponseSample(NamedTuple):
+    """One sample of the response: time (s) and per-station y (m), ẏ (m/s), ψ (rad), α (rad)."""
+
+    t: float
+    y: FloatArray
+    ydot: FloatArray
+    psi: FloatArray
+    alpha: FloatArray
+
+
+class GustStepper:
+    """Advance the modal response to a sharp-edged gust one step at a time.
+
+    ``current()`` is the sample at the present time (t = 0 before any step: y = 0, ẏ = 0, α = α0);
+    ``step()`` advances by ``time_step`` and returns the new sample. :func:`simulate_gust` drives
+    this same object, so the ROS response node and the batch runs share one implementation.
+
+    Args:
+        basis: modal basis (stations_x (N,) m, frequencies (K,) rad/s, deflection (K,N) m per unit
+            q, slope (K,N) rad per unit q, mass-normalised).
+        loads: station load slopes on the same stations.
+        lambda_N: λ = q∞·A_ref, N (>= 0; 0 is free vibration).
+        alpha0_rad: gust angle of attack α0, rad.
+        time_step: Δt, s (> 0).
+        method: "held" (paper: loads held from the step start) or "exact" (matrix exponential).
+        initial_q, initial_qdot: modal state at t = 0 (default 0, the vehicle at rest); anything
+            else is a free-vibration or verification start, not the paper's gust.
+    """
+
+    def __init__(
+        self,
+        basis: Any,
+        loads: StationLoads,
+        lambda_N: float,
+        alpha0_rad: float,
+        time_step: float,
+        method: Method = "held",
+        *,
+        initial_q: FloatArray | None = None,
+        initial_qdot: FloatArray | None = None,
+        operators: ModalOperators | None = None,
+    ) -> None:
+        if method not in METHODS:
+            raise InputError(f"method = {method!r}: must be one of {', '.join(METHODS)}")
+        self.lambda_N = _finite("lambda_N", lambda_N, non_negative=True)
+        self.alpha0_rad = _finite("alpha0_rad", alpha0_rad)
+        self.time_step = _finite("time_step", time_step, positive=True)
+        self.method: Method = method
+        self.loads = loads
+        self.operators = operators if operators is not None else modal_operators(basis, loads)
+        self._deflection = np.asarray(basis.deflection, dtype=float)
+        self._slope = np.asarray(basis.slope, dtype=float)
+        modes = self.operators.frequencies.size
+        self.q = self._initial("initial_q", initial_q, modes)
+        self.qdot = self._initial("initial_qdot", initial_qdot, modes)
+        self.step_index = 0
+        if method == "held":
+            self._prepare_held()
+        else:
+            self._prepare_exact()
+
+    @staticmethod
+    def _initial(name: str, values: FloatArray | None, modes: int) -> FloatArray:
+        if values is None:
+            return np.zeros(modes)
+        array = np.array(values, dtype=float)
+        if array.shape != (modes,):
+            raise InputError(f"{name} shape = {array.shape}: must be ({modes},), one per mode")
+        return array
+
+    def _prepare_held(self) -> None:
+        # Exact propagation of q̈ + ω² q = Q (Q constant) over Δt, written with sinc so that the
+        # rigid modes (ω = 0) fall out as their limits Δt and Δt²/2 without a branch.
+        omega = self.operators.frequencies
+        dt = self.time_step
+        self._cos = np.cos(omega * dt)
+        self._sin_over_omega = dt * np.sinc(omega * dt / np.pi)  # sin(ωΔt)/ω
+        self._omega_sin = omega * np.sin(omega * dt)  # ω sin(ωΔt)
+        half = np.sinc(omega * dt / (2.0 * np.pi))
+        self._one_minus_cos_over_omega2 = 0.5 * dt * dt * half * half  # (1 − cos ωΔt)/ω²
+
+    def _prepare_exact(self) -> None:
+        # x = [q, q̇], ẋ = S x + f with S = [[0, I], [−(Ω² + λA), 0]], f = [0, λ b α0]: one
+        # exponential of the augmented matrix gives x₊ = Φ x + Γ exactly.
+        ops = self.operators
+        modes = ops.frequencies.size
+        augmented = np.zeros((2 * modes + 1, 2 * modes + 1))
+        augmented[:modes, modes : 2 * modes] = np.eye(modes)
+        augmented[modes : 2 * modes, :modes] = -(
+            np.diag(ops.frequencies**2) + self.lambda_N * ops.stiffness
+        )
+        augmented[modes : 2 * modes, -1] = self.lambda_N * ops.gust * self.alpha0_rad
+        propagator = scipy.linalg.expm(augmented * self.time_step)
+        self._phi = propagator[: 2 * modes, : 2 * modes]
+        self._gamma = propagator[: 2 * modes, -1]
+
+    @property
+    def time(self) -> float:
+        """Present time t = i·Δt, s (a product, not a running sum: no drift)."""
+        return self.step_index * self.time_step
+
+    def local_incidence(self) -> FloatArray:
+        """α_j = α0 − ψ_j at the present state, rad (N,)."""
+        return self.alpha0_rad - self._slope.T @ self.q
+
+    def modal_loads(self, local_incidence: FloatArray) -> FloatArray:
+        """Q_k = Σ_j (F_j y_jk − M_j ψ_jk) for the given local incidence (rad), N·m per unit q."""
+        force, moment = self.loads.forces(self.lambda_N, local_incidence)
+        return self._deflection @ force - self._slope @ moment
+
+    def advance(self) -> None:
+        """Advance the modal state (q, q̇) by one step Δt."""
+        if self.method == "held":
+            load = self.modal_loads(self.local_incidence())
+            q, qdot = self.q, self.qdot
+            self.q = (
+                self._cos * q
+                + self._sin_over_omega * qdot
+                + self._one_minus_cos_over_omega2 * load
+            )
+            self.qdot = -self._omega_sin * q + self._cos * qdot + self._sin_over_omega * load
+        else:
+            state = self._phi @ np.concatenate((self.q, self.qdot)) + self._gamma
+            modes = self.q.size
+            self.q, self.qdot = state[:modes], state[modes:]
+        self.step_index += 1
+
+    def current(self) -> ResponseSample:
+        """The present sample: (t s, y m, ẏ m/s, ψ rad, α rad), one value per station."""
+        psi = self._slope.T @ self.q
+        return ResponseSample(
+            t=self.time,
+            y=self._deflection.T @ self.q,
+            ydot=self._deflection.T @ self.qdot,
+            psi=psi,
+            alpha=self.alpha0_rad - psi,
+        )
+
+    def step(self) -> ResponseSample:
+        """Advance by Δt and return the new sample (t, y, ẏ, ψ, α)."""
+        self.advance()
+        return self.current()
+
+
+@dataclass(frozen=True, eq=False)
+class GustResponse:
+    """Time history of the response to a sharp-edged gust.
+
+    Attributes:
+        time: t_i = i·Δt, s (T,).
+        stations_x: x_j from the nose tip, m (N,).
+        deflection: y (T, N), m, up +.
+        velocity: ẏ (T, N), m/s.
+        slope: ψ = ∂y/∂x (T, N), rad.
+        local_incidence: α = α0 − ψ (T, N), rad.
+        modal_q, modal_qdot: q and q̇ (T, K), modal coordinates (mass-normalised basis).
+        lambda_N: λ, N. alpha0_rad: α0, rad. method: "held" or "exact".
+    """
+
+    time: FloatArray
+    stations_x: FloatArray
+    deflection: FloatArray
+    velocity: FloatArray
+    slope: FloatArray
+    local_incidence: FloatArray
+    modal_q: FloatArray
+    modal_qdot: FloatArray
+    lambda_N: float  # noqa: N815 (the paper's symbol λ, in N)
+    alpha0_rad: float
+    method: str = "held"
+
+    @property
+    def nose_incidence(self) -> FloatArray:
+        """φ_nose(t): local incidence at the first station, rad (T,)."""
+        return self.local_incidence[:, 0]
+
+    @property
+    def tail_incidence(self) -> FloatArray:
+        """φ_tail(t): local incidence at the last station, rad (T,)."""
+        return self.local_incidence[:, -1]
+
+
+def step_count(time_step: float, end_time: float) -> int:
+    """Number of steps n so that n·Δt covers end_time (s), tolerant of round-off in end_time/Δt."""
+    dt = _finite("time_step", time_step, positive=True)
+    end = _finite("end_time", end_time, positive=True)
+    return max(1, math.ceil(end / dt - 1e-9))
+
+
+def simulate_gust(
+    basis: Any,
+    loads: StationLoads,
+    lambda_N: float,
+    alpha0_rad: float,
+    time_step: float,
+    end_time: float,
+    method: Method = "held",
+    *,
+    initial_q: FloatArray | None = None,
+    initial_qdot: FloatArray | None = None,
+    operators: ModalOperators | None = None,
+) -> GustResponse:
+    """Response to a sharp-edged gust α0 (rad) at t = 0, from t = 0 to end_time (s) by Δt (s).
+
+    λ in N; method "held" (the paper's held loads) or "exact" (matrix exponential). The vehicle
+    starts at rest, q(0) = q̇(0) = 0, unless initial_q / initial_qdot are given. Drives a
+    :class:`GustStepper`; the physical histories are rebuilt from q with one product per field.
+    """
+    stepper = GustStepper(
+        basis,
+        loads,
+        lambda_N,
+        alpha0_rad,
+        time_step,
+        method,
+        initial_q=initial_q,
+        initial_qdot=initial_qdot,
+        operators=operators,
+    )
+    steps = step_count(time_step, end_time)
+    modes = stepper.q.size
+    q_history = np.empty((steps + 1, modes))
+    qdot_history = np.empty((steps + 1, modes))
+    q_history[0], qdot_history[0] = stepper.q, stepper.qdot
+    for i in range(1, steps + 1):
+        stepper.advance()
+        q_history[i], qdot_history[i] = stepper.q, stepper.qdot
+    deflection = np.asarray(basis.deflection, dtype=float)
+    slope = q_history @ np.asarray(basis.slope, dtype=float)
+    return GustResponse(
+        time=_frozen(np.arange(steps + 1) * stepper.time_step),
+        stations_x=_frozen(basis.stations_x),
+        deflection=_frozen(q_history @ deflection),
+        velocity=_frozen(qdot_history @ deflection),
+        slope=_frozen(slope),
+        local_incidence=_frozen(stepper.alpha0_rad - slope),
+        modal_q=_frozen(q_history),
+        modal_qdot=_frozen(qdot_history),
+        lambda_N=stepper.lambda_N,
+        alpha0_rad=stepper.alpha0_rad,
+        method=method,
+    )
+
+
+def modal_energy(
+    modal_q: FloatArray, modal_qdot: FloatArray, frequencies: FloatArray
+) -> FloatArray:
+    """Structural energy Σ_k ½(q̇_k² + ω_k² q_k²) per sample, J (mass-normalised modes)."""
+    q = np.atleast_2d(modal_q)
+    qdot = np.atleast_2d(modal_qdot)
+    omega = np.asarray(frequencies, dtype=float)
+    return 0.5 * np.sum(qdot**2 + (omega**2)[None, :] * q**2, axis=1)
