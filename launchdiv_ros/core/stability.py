@@ -41,8 +41,6 @@ _ABS_RTOL = 1e3 * np.finfo(float).eps
 # A computed complex pair counts as complex only beyond this relative imaginary part: at an exact
 # coalescence (a defective double root) round-off splits κ by about √eps·|κ|.
 _IMAG_RTOL = 1e-6
-# A close approach of two real κ (relative gap) probed for a coalescence between scan points.
-_GAP_PROBE = 0.05
 
 
 @dataclass(frozen=True)
@@ -195,8 +193,9 @@ def boundary_of_operators(
             upper = lam
             break
         gaps.append(_relative_gap(kappa))
-        # A local minimum of the gap between two κ may hide a coalescence narrower than the grid.
-        if index >= 2 and gaps[-2] < _GAP_PROBE and gaps[-2] <= min(gaps[-1], gaps[-3]):
+        # Every local minimum of the gap between two κ may hide a coalescence narrower than the
+        # grid: probe it with a bounded minimisation of the gap (a few dozen eigenvalue calls).
+        if index >= 2 and math.isfinite(gaps[-2]) and gaps[-3] > gaps[-2] <= gaps[-1]:
             probe = _probe_coalescence(assess, float(grid[index - 2]), lam)
             if probe is not None:
                 lower, upper = float(grid[index - 2]), probe

@@ -1,0 +1,181 @@
+"""The paper's slope criterion, λ sweep, λ_div interpolation and α study (physics.md §5)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import scipy.optimize
+from aeroelastic_cases import slender_vehicle
+
+from launchdiv_ros.core.divergence import (
+    OnlineSlopeCriterion,
+    SweepRun,
+    alpha_study,
+    divergence_sweep,
+    interpolate_lambda_div,
+    margin_percent,
+    slope_criterion,
+    suggest_range,
+)
+from launchdiv_ros.core.errors import InputError
+from launchdiv_ros.core.response import simulate_gust
+
+ALPHA0 = math.radians(5.0)
+# The paper's Table 1 (α0 = 5°, t ≈ 0.015 s): λ, φ_nose, φ_tail, φ_average, Δφ.
+TABLE_1 = (
+    (8000.0, 0.0830, 0.0801, 0.0816, -0.0057),
+    (8500.0, 0.0870, 0.0823, 0.0846, -0.0027),
+    (9000.0, 0.0918, 0.0847, 0.0883, 0.0010),
+)
+# The synthetic vehicle's Δφ changes sign between these λ (N); see aeroelastic_cases.
+SWEEP = (1.6e5, 2.0e5, 2.2e5, 2.4e5, 2.6e5, 2.8e5)
+
+
+@pytest.fixture(scope="module")
+def vehicle():
+    basis, station_loads, _ = slender_vehicle()
+    return basis, station_loads
+
+
+def test_table_1_interpolates_to_8865_n_and_an_11_percent_margin():
+    lambda_div = interpolate_lambda_div([(lam, dphi) for lam, *_, dphi in TABLE_1])
+    # 8500 + 0.0027/0.0037·500 = 8864.86 N (the paper rounds to 8865).
+    assert lambda_div == pytest.approx(8865.0, abs=1.0)
+    assert margin_percent(lambda_div, 8000.0) == pytest.approx(11.0, abs=0.3)
+
+
+def test_table_1_rows_through_the_criterion():
+    """Histories whose nose/tail pass the table's values at 0.015 s give the table's verdicts."""
+    runs = []
+    for lam, nose, tail, average, dphi in TABLE_1:
+        time = np.array([0.0, 0.010, 0.020])
+        # Linear in time through the table's value at 0.015 s (interpolated, not a sample).
+        nose_t = ALPHA0 + (nose - ALPHA0) * time / 0.015
+        tail_t = ALPHA0 + (tail - ALPHA0) * time / 0.015
+        history = np.column_stack((nose_t, 0.5 * (nose_t + tail_t), tail_t))
+        criterion = slope_criterion(time, history, math.radians(5.0), 0.015)
+        assert criterion.phi_nose == pytest.approx(nose, abs=1e-12)
+        assert criterion.phi_average == pytest.approx(average, abs=6e-5)  # the table's rounding
+        assert criterion.phi_initial == pytest.approx(0.0873, abs=5e-5)
+        assert criterion.delta_phi == pytest.approx(dphi, abs=1e-4)
+        assert criterion.state == ("stable" if dphi < 0 else "unstable")
+        runs.append(SweepRun(lam, criterion))
+    assert interpolate_lambda_div(runs) == pytest.approx(8865.0, abs=25.0)
+
+
+def test_offline_and_online_criteria_agree_bit_for_bit(vehicle):
+    basis, station_loads = vehicle
+    response = simulate_gust(basis, station_loads, 2.2e5, ALPHA0, 1e-3, 0.018)
+    for compare_time in (0.015, 0.0153, 0.0):
+        offline = slope_criterion(
+            response.time, response.local_incidence, ALPHA0, compare_time
+        )
+        online = OnlineSlopeCriterion(ALPHA0, compare_time)
+        results = [online.update(t, row) for t, row in zip(
+            response.time, response.local_incidence, strict=True
+        )]
+        produced = [r for r in results if r is not None]
+        assert produced == [offline]
+        first = next(i for i, r in enumerate(results) if r is not None)
+        assert response.time[first] >= compare_time
+        assert first == 0 or response.time[first - 1] < compare_time
+        assert online.result == offline
+
+
+def test_criterion_interpolates_linearly_between_samples():
+    time = np.array([0.0, 0.01, 0.02])
+    history = np.column_stack((0.1 + 2.0 * time, np.zeros(3), 0.1 - 3.0 * time))
+    criterion = slope_criterion(time, history, 0.1, 0.0137)
+    assert criterion.phi_nose == pytest.approx(0.1 + 2.0 * 0.0137, rel=1e-14)
+    assert criterion.phi_tail == pytest.approx(0.1 - 3.0 * 0.0137, rel=1e-14)
+    assert criterion.delta_phi == pytest.approx(-0.5 * 0.0137, rel=1e-12)
+    assert criterion.stable
+
+
+def test_criterion_refuses_bad_inputs():
+    time = np.array([0.0, 0.01])
+    history = np.full((2, 3), 0.1)
+    with pytest.raises(InputError, match="compare_time"):
+        slope_criterion(time, history, 0.1, 0.02)
+    with pytest.raises(InputError, match="alpha0_rad"):
+        slope_criterion(time, history, 0.0, 0.005)
+    online = OnlineSlopeCriterion(0.1, 0.005)
+    with pytest.raises(InputError, match="compare_time"):
+        online.update(0.01, history[0])
+
+
+def test_sweep_brackets_and_interpolates_the_sign_change(vehicle):
+    basis, station_loads = vehicle
+    sweep = divergence_sweep(basis, station_loads, SWEEP, ALPHA0, 1e-3, 0.018, 0.015, 2.0e5)
+    assert sweep.bracketed
+    states = [run.stable for run in sweep.runs]
+    first_unstable = states.index(False)
+    lam_s, lam_u = SWEEP[first_unstable - 1], SWEEP[first_unstable]
+    assert lam_s < sweep.lambda_div < lam_u
+    assert sweep.margin_percent == pytest.approx(
+        100 * (sweep.lambda_div - 2.0e5) / 2.0e5, rel=1e-12
+    )
+
+    # Independently: the zero of Δφ(λ) found by Brent on direct simulations. Δφ is smooth and
+    # nearly linear across one bracket, so the paper's interpolation lands within 2 % of it.
+    def delta_phi(lam):
+        response = simulate_gust(basis, station_loads, lam, ALPHA0, 1e-3, 0.018)
+        return slope_criterion(response.time, response.local_incidence, ALPHA0, 0.015).delta_phi
+
+    root = scipy.optimize.brentq(delta_phi, lam_s, lam_u, xtol=1.0)
+    assert sweep.lambda_div == pytest.approx(root, rel=0.02)
+
+
+def test_unbracketed_sweep_gives_no_lambda_div_and_a_range(vehicle):
+    basis, station_loads = vehicle
+    low = divergence_sweep(basis, station_loads, (5e4, 1e5), ALPHA0, 1e-3, 0.018, 0.015, 8e4)
+    assert not low.bracketed
+    assert low.lambda_div is None
+    assert low.margin_percent is None
+    start, stop = low.suggested_range
+    assert start >= 1e5 and stop > start
+    high = divergence_sweep(basis, station_loads, (3e5, 3.5e5), ALPHA0, 1e-3, 0.018, 0.015, 8e4)
+    assert not high.bracketed and high.lambda_div is None
+    start, stop = high.suggested_range
+    assert stop <= 3e5 and 0 < start < stop
+    # The suggestions are useful: rerunning across them brackets the change.
+    for suggestion in (low.suggested_range, high.suggested_range):
+        rerun = divergence_sweep(
+            basis, station_loads, np.linspace(*suggestion, 12), ALPHA0, 1e-3, 0.018, 0.015, 8e4
+        )
+        assert rerun.bracketed
+
+
+def test_suggest_range_on_pairs_never_returns_for_a_bracketed_set():
+    runs = [SweepRun(lam, _fake(dphi)) for lam, *_, dphi in TABLE_1]
+    assert suggest_range(runs) is None
+
+
+def _fake(delta_phi):
+    time = np.array([0.0, 0.02])
+    history = np.full((2, 2), ALPHA0 + delta_phi)
+    return slope_criterion(time, history, ALPHA0, 0.015)
+
+
+def test_alpha_study_verdict_and_lambda_div_do_not_depend_on_alpha0(vehicle):
+    basis, station_loads = vehicle
+    alphas = [math.radians(a) for a in (1.0, 2.0, 5.0, -3.0)]
+    study = alpha_study(basis, station_loads, SWEEP, alphas, 1e-3, 0.018, 0.015, 2.0e5)
+    assert study.verdicts_agree
+    assert study.normalised_spread < 1e-12
+    assert study.lambda_div_spread < 1e-9 * study.sweeps[0].lambda_div
+    ratios = np.array([[r.delta_phi / s.alpha0_rad for r in s.runs] for s in study.sweeps])
+    np.testing.assert_allclose(ratios, np.tile(ratios[0], (4, 1)), rtol=1e-11, atol=1e-15)
+
+
+def test_sweep_refuses_bad_lambda_lists(vehicle):
+    basis, station_loads = vehicle
+    for values in ((), (1e4, -1.0), (1e4, 1e4)):
+        with pytest.raises(InputError, match="lambda_values"):
+            divergence_sweep(basis, station_loads, values, ALPHA0, 1e-3, 0.018, 0.015, 8e3)
+    with pytest.raises(InputError, match="compare_time"):
+        divergence_sweep(basis, station_loads, (1e4,), ALPHA0, 1e-3, 0.018, 0.02, 8e3)
+    with pytest.raises(InputError, match="reference_lambda"):
+        divergence_sweep(basis, station_loads, (1e4,), ALPHA0, 1e-3, 0.018, 0.015, 0.0)
