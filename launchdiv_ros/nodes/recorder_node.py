@@ -1,0 +1,296 @@
+"""recorder_node: record every topic under a prefix (default /launchdiv) into a rosbag2 MCAP bag.
+
+Discovery is a periodic poll of the ROS graph. A topic is subscribed as soon as it has a
+publisher, with raw=True (the serialized CDR bytes are written as they arrive, nothing is
+decoded) and a QoS compatible with every publisher's offer, as rosbag2 does: reliable only when
+every publisher is reliable, transient local only when every publisher is transient local (so a
+latched message published before the recorder subscribed still arrives), keep-last ``queue_depth``.
+The offered profiles are stored in the channel metadata and in metadata.yaml.
+
+The bag is flushed (a complete compressed chunk handed to the OS) at least every
+``flush_period_s``; SIGINT or SIGTERM finishes the file and writes metadata.yaml.
+
+Parameters (all with descriptors):
+    out_dir (string, read-only): the bag directory; default ``rosbag2_<UTC time>`` in the cwd.
+    name (string, read-only): file stem of ``<name>_0.mcap``; default the directory name.
+    topic_prefix (string, read-only): record topics equal to it or below it.
+    flush_period_s (double, 0.05..1.0 s): longest time between flushes.
+    discovery_period_s (double, 0.05..5.0 s): graph poll period.
+    queue_depth (integer, 1..100000, read-only): keep-last depth of every subscription.
+    compression (string, read-only): zstd, lz4 or none.
+"""
+
+from __future__ import annotations
+
+import signal
+import sys
+import time
+from collections.abc import Sequence
+from datetime import UTC, datetime
+from typing import Any
+
+from launchdiv_ros import rosenv, topics
+
+rosenv.prepare()
+
+import rclpy  # noqa: E402
+import rclpy.exceptions  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+from rclpy.qos import (  # noqa: E402
+    DurabilityPolicy,
+    HistoryPolicy,
+    QoSProfile,
+    ReliabilityPolicy,
+)
+from rclpy.signals import SignalHandlerOptions  # noqa: E402
+
+from launchdiv_ros.bag import BagWriter, QosProfile  # noqa: E402
+from launchdiv_ros.bag.msgdefs import split_type  # noqa: E402
+from launchdiv_ros.core.errors import InputError  # noqa: E402
+from launchdiv_ros.nodes._base import DOUBLE, INTEGER, STRING, descriptor  # noqa: E402
+
+NODE_NAME = "recorder"
+# A callback drains what is queued, up to this many messages, so the executor's per-callback
+# cost is paid once per burst rather than per message (10 kHz streams).
+DRAIN_LIMIT = 2000
+
+_HISTORY = {0: "system_default", 1: "keep_last", 2: "keep_all"}
+_RELIABILITY = {0: "system_default", 1: "reliable", 2: "best_effort", 4: "best_available"}
+_DURABILITY = {0: "system_default", 1: "transient_local", 2: "volatile", 4: "best_available"}
+_LIVELINESS = {0: "system_default", 1: "automatic", 3: "manual_by_topic", 4: "best_available"}
+
+
+def _duration_ns(value: Any) -> int:
+    return int(value.nanoseconds)
+
+
+def offered_profile(qos: QoSProfile) -> QosProfile:
+    """An rclpy QoSProfile (as discovered on an endpoint) -> the bag's QosProfile."""
+    return QosProfile(
+        history=_HISTORY.get(int(qos.history), "unknown"),
+        depth=int(qos.depth),
+        reliability=_RELIABILITY.get(int(qos.reliability), "unknown"),
+        durability=_DURABILITY.get(int(qos.durability), "unknown"),
+        deadline_ns=_duration_ns(qos.deadline),
+        lifespan_ns=_duration_ns(qos.lifespan),
+        liveliness=_LIVELINESS.get(int(qos.liveliness), "unknown"),
+        liveliness_lease_duration_ns=_duration_ns(qos.liveliness_lease_duration),
+        avoid_ros_namespace_conventions=bool(qos.avoid_ros_namespace_conventions),
+    )
+
+
+def subscription_qos(offered: Sequence[QosProfile], depth: int) -> QoSProfile:
+    """The QoS that matches every offered profile and loses nothing it can keep (rosbag2's rule)."""
+    reliable = bool(offered) and all(p.reliability == "reliable" for p in offered)
+    latched = bool(offered) and all(p.durability == "transient_local" for p in offered)
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=depth,
+        reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
+    )
+
+
+def default_out_dir() -> str:
+    """rosbag2's default bag name: rosbag2_YYYY_MM_DD-HH_MM_SS (UTC here)."""
+    return datetime.now(UTC).strftime("rosbag2_%Y_%m_%d-%H_%M_%S")
+
+
+def _under(topic: str, prefix: str) -> bool:
+    prefix = prefix.rstrip("/") or "/"
+    return prefix == "/" or topic == prefix or topic.startswith(prefix + "/")
+
+
+class RecorderNode(Node):
+    """Subscribe to every topic under ``topic_prefix`` and write it, serialized, to a bag."""
+
+    def __init__(self) -> None:
+        super().__init__(NODE_NAME)
+        self.declare_parameter(
+            "out_dir",
+            "",
+            descriptor("bag directory (must not exist); empty: rosbag2_<UTC>", kind=STRING,
+                       read_only=True),
+        )  # fmt: skip
+        self.declare_parameter(
+            "name", "", descriptor("file stem of <name>_0.mcap; empty: the directory name",
+                                   kind=STRING, read_only=True)
+        )  # fmt: skip
+        self.declare_parameter(
+            "topic_prefix",
+            topics.NAMESPACE,
+            descriptor("record every topic equal to or under this prefix", kind=STRING,
+                       read_only=True),
+        )  # fmt: skip
+        self.declare_parameter(
+            "flush_period_s",
+            0.5,
+            descriptor("longest time between flushes to disk, s", kind=DOUBLE,
+                       float_range=(0.05, 1.0)),
+        )  # fmt: skip
+        self.declare_parameter(
+            "discovery_period_s",
+            0.1,
+            descriptor("ROS graph poll period, s", kind=DOUBLE, float_range=(0.05, 5.0),
+                       read_only=True),
+        )  # fmt: skip
+        self.declare_parameter(
+            "queue_depth",
+            topics.STATE_DEPTH,
+            descriptor("keep-last depth of every subscription", kind=INTEGER,
+                       int_range=(1, 100_000), read_only=True),
+        )  # fmt: skip
+        self.declare_parameter(
+            "compression",
+            "zstd",
+            descriptor("chunk compression", kind=STRING, read_only=True,
+                       constraints="one of zstd, lz4, none"),
+        )  # fmt: skip
+        out_dir = self.get_parameter("out_dir").value or default_out_dir()
+        name = self.get_parameter("name").value or None
+        self.prefix = str(self.get_parameter("topic_prefix").value)
+        if not self.prefix.startswith("/"):
+            raise InputError(f"topic_prefix = {self.prefix!r}: must be an absolute topic name")
+        self.depth = int(self.get_parameter("queue_depth").value)
+        self.writer = BagWriter(
+            out_dir,
+            name,
+            flush_period_s=float(self.get_parameter("flush_period_s").value),
+            compression=str(self.get_parameter("compression").value),
+        )
+        self._recorded_subscriptions: dict[str, Any] = {}
+        self._warned: set[str] = set()
+        self.add_post_set_parameters_callback(self._on_parameters)
+        period = float(self.get_parameter("discovery_period_s").value)
+        self.create_timer(period, self._discover)
+        self.create_timer(min(0.1, self.writer.flush_period_s / 2.0), self.writer.maybe_flush)
+        self.get_logger().info(f"recording {self.prefix} to {self.writer.mcap_path}")
+        self._discover()
+
+    def _on_parameters(self, parameters: list[Any]) -> None:
+        for parameter in parameters:
+            if parameter.name == "flush_period_s":
+                self.writer.flush_period_s = float(parameter.value)
+
+    # -- discovery ------------------------------------------------------------------------------
+
+    def _discover(self) -> None:
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self._recorded_subscriptions or not _under(topic, self.prefix):
+                continue
+            if len(types) != 1:
+                self._warn_once(topic, f"{topic} has several types {types}: not recorded")
+                continue
+            publishers = self.get_publishers_info_by_topic(topic)
+            if not publishers:
+                continue  # a subscriber alone announced it; nothing to record yet
+            self._subscribe(topic, types[0], publishers)
+
+    def _subscribe(self, topic: str, msg_type: str, publishers: list[Any]) -> None:
+        try:
+            package, name = split_type(msg_type)
+            import importlib
+
+            msg_class = getattr(importlib.import_module(f"{package}.msg"), name)
+        except (InputError, ImportError, AttributeError) as err:
+            self._warn_once(topic, f"{topic} [{msg_type}]: not recorded ({err})")
+            return
+        offered = [offered_profile(info.qos_profile) for info in publishers]
+        hashes = {str(info.topic_type_hash) for info in publishers} - {"INVALID"}
+        try:
+            self.writer.add_topic(
+                topic, msg_type, offered, type_hash=hashes.pop() if len(hashes) == 1 else None
+            )
+        except InputError as err:
+            self._warn_once(topic, f"{topic} [{msg_type}]: not recorded ({err})")
+            return
+        qos = subscription_qos(offered, self.depth)
+        holder: dict[str, Any] = {}
+
+        def on_message(data: bytes, info: Any) -> None:
+            self._record(topic, data, info)
+            subscription = holder["subscription"]
+            for _ in range(DRAIN_LIMIT):
+                with subscription.handle:
+                    taken = subscription.handle.take_message(subscription.msg_type, True)
+                if taken is None:
+                    break
+                self._record(topic, taken[0], taken[1])
+
+        holder["subscription"] = self.create_subscription(
+            msg_class, topic, on_message, qos, raw=True
+        )
+        self._recorded_subscriptions[topic] = holder["subscription"]
+        self.get_logger().info(
+            f"subscribed {topic} [{msg_type}] {qos.reliability.name.lower()} "
+            f"{qos.durability.name.lower()} depth {qos.depth}"
+        )
+
+    def _record(self, topic: str, data: bytes, info: Any) -> None:
+        received = int(info.get("received_timestamp") or 0) or time.time_ns()
+        self.writer.write(
+            topic,
+            data,
+            log_time_ns=received,
+            publish_time_ns=int(info.get("source_timestamp") or 0),
+            sequence=int(info.get("publication_sequence_number") or 0),
+        )
+
+    def _warn_once(self, key: str, message: str) -> None:
+        if key not in self._warned:
+            self._warned.add(key)
+            self.get_logger().warning(message)
+
+    # -- end ------------------------------------------------------------------------------------
+
+    def close(self) -> None:
+        """Finish the bag (summary, footer, metadata.yaml). Safe to call twice."""
+        if not self.writer.closed:
+            path = self.writer.close()
+            counts = self.writer.message_counts
+            print(
+                f"recorder: bag {path} closed, {sum(counts.values())} messages on "
+                f"{len(counts)} topics",
+                file=sys.stderr,
+                flush=True,
+            )
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    """Console script: run until SIGINT/SIGTERM, then finish the bag. Exit 2 on bad input."""
+    rclpy.init(
+        args=list(args) if args is not None else sys.argv,
+        signal_handler_options=SignalHandlerOptions.NO,
+    )
+    stop = {"signal": 0}
+
+    def on_signal(signum: int, _frame: Any) -> None:
+        stop["signal"] = signum
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    node: RecorderNode | None = None
+    code = 0
+    try:
+        node = RecorderNode()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        while not stop["signal"] and rclpy.ok():
+            executor.spin_once(timeout_sec=0.05)
+    except InputError as err:
+        print(f"recorder_node: {err.kind}: {err}", file=sys.stderr)
+        code = 2
+    except rclpy.exceptions.InvalidParameterValueException as err:
+        print(f"recorder_node: parameter error: {err}".splitlines()[0], file=sys.stderr)
+        code = 2
+    finally:
+        if node is not None:
+            node.close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())
