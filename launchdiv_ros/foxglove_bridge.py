@@ -1,0 +1,418 @@
+"""Serve every /launchdiv topic over the Foxglove WebSocket protocol (foxglove-sdk).
+
+Ground-station tooling (Foxglove Studio, or any client of the ``foxglove.sdk.v1`` subprotocol)
+sees the run live. Each ROS topic becomes one Foxglove channel with message encoding ``cdr`` and a
+``ros2msg`` schema holding the full concatenated definition (the one rosbag2 writes, built by
+:func:`launchdiv_ros.bag.msgdefs.message_definition`), so a client decodes the bytes exactly as a
+ROS 2 bag reader does. Nothing is decoded or re-encoded on the way: the CDR bytes are forwarded
+as received, from raw DDS subscriptions (:class:`LiveForwarder`) or from a bag
+(:func:`stream_bag`).
+
+Latched (transient local) topics keep their last ``depth`` messages; a client that subscribes
+later gets them re-sent, as a late DDS subscriber would. The server binds 127.0.0.1 unless a host
+is given: exposing the stream beyond the machine is the user's explicit choice.
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import contextlib
+import ipaddress
+import threading
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from launchdiv_ros import topics
+from launchdiv_ros.core.errors import BagError, ConfigError
+
+DEFAULT_PORT = 8765
+DEFAULT_HOST = "127.0.0.1"
+SUBPROTOCOL = "foxglove.sdk.v1"
+
+
+@dataclass
+class _Topic:
+    name: str
+    type_name: str
+    latched: bool
+    depth: int
+    channel: Any
+    history: collections.deque[tuple[bytes, int]] = field(default_factory=collections.deque)
+
+
+def check_host(host: str) -> str:
+    """A host the server can bind: an IP address or ``localhost``; ConfigError otherwise."""
+    if host == "localhost":
+        return host
+    try:
+        ipaddress.ip_address(host)
+    except ValueError:
+        raise ConfigError("--host", host,
+                          "must be an IP address (e.g. 127.0.0.1, 0.0.0.0)") from None
+    return host
+
+
+def check_port(port: int) -> int:
+    """0 (any free port) … 65535; ConfigError otherwise."""
+    if isinstance(port, bool) or not isinstance(port, int) or not 0 <= port <= 65535:
+        raise ConfigError("--foxglove", port, "must be a TCP port 0..65535 (0 = any free port)")
+    return port
+
+
+class FoxgloveBridge:
+    """A Foxglove WebSocket server carrying ROS 2 CDR messages, one channel per topic.
+
+    Thread-safe: :meth:`publish` may be called from DDS callbacks while clients come and go.
+    ``port=0`` binds any free port; :attr:`port` says which after :meth:`start`.
+    """
+
+    def __init__(self, *, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT,
+                 name: str = "launchdiv") -> None:
+        self.host = check_host(host)
+        self.requested_port = check_port(port)
+        self.name = name
+        self._topics: dict[str, _Topic] = {}
+        self._lock = threading.Lock()
+        self._server: Any = None
+        self._context: Any = None
+        self.published = 0
+
+    # -- lifecycle ---------------------------------------------------------------------------
+    def start(self) -> int:
+        """Start the server; returns the bound port."""
+        import foxglove
+        from foxglove.websocket import ServerListener
+
+        bridge = self
+
+        class _Listener(ServerListener):
+            def on_subscribe(self, client: Any, channel: Any) -> None:
+                bridge._resend_latched(channel.topic)
+
+        self._context = foxglove.Context()
+        self._server = foxglove.start_server(
+            name=self.name, host=self.host, port=self.requested_port, context=self._context,
+            server_listener=_Listener(), message_backlog_size=1 << 16,
+        )
+        return self.port
+
+    @property
+    def port(self) -> int:
+        if self._server is None:
+            raise RuntimeError("FoxgloveBridge.start() first")
+        return int(self._server.port)
+
+    @property
+    def url(self) -> str:
+        return f"ws://{self.host}:{self.port}"
+
+    def stop(self) -> None:
+        if self._server is not None:
+            self._server.stop()
+            self._server = None
+
+    def __enter__(self) -> FoxgloveBridge:
+        if self._server is None:
+            self.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
+
+    # -- channels ----------------------------------------------------------------------------
+    def advertise(self, topic: str, type_name: str, *, latched: bool = False, depth: int = 1,
+                  schema_text: str | None = None, metadata: dict[str, str] | None = None) -> None:
+        """Open the channel of ``topic`` (idempotent). ``schema_text`` defaults to the installed
+        ros2msg definition of ``type_name`` (``pkg/msg/Type``); a bag passes its own."""
+        import foxglove
+
+        from launchdiv_ros.bag import msgdefs
+
+        if self._context is None:
+            raise RuntimeError("FoxgloveBridge.start() first")
+        with self._lock:
+            if topic in self._topics:
+                return
+            ros_type = msgdefs.ros_type_name(type_name)
+            text = schema_text if schema_text is not None else msgdefs.message_definition(ros_type)
+            schema = foxglove.Schema(name=ros_type, encoding="ros2msg", data=text.encode())
+            meta = {"durability": "transient_local" if latched else "volatile",
+                    **(metadata or {})}
+            channel = foxglove.Channel(topic, schema=schema, message_encoding="cdr",
+                                       context=self._context, metadata=meta)
+            self._topics[topic] = _Topic(topic, ros_type, latched, max(1, int(depth)), channel,
+                                         collections.deque(maxlen=max(1, int(depth))))
+
+    def advertise_contract(self) -> None:
+        """Advertise every topic of the launchdiv contract (names, types, latching)."""
+        for name, type_name in topics.TOPIC_TYPES.items():
+            spec = topics.TOPIC_QOS[name]
+            self.advertise(name, type_name, latched=spec.latched, depth=spec.depth)
+
+    @property
+    def topics(self) -> dict[str, str]:
+        """Advertised topics and their ``pkg/msg/Type``."""
+        with self._lock:
+            return {name: t.type_name for name, t in self._topics.items()}
+
+    def publish(self, topic: str, data: bytes, log_time_ns: int | None = None) -> None:
+        """Forward one CDR-serialized message (bytes as DDS carries them) to subscribed clients."""
+        stamp = time.time_ns() if log_time_ns is None else int(log_time_ns)
+        with self._lock:
+            entry = self._topics.get(topic)
+            if entry is None:
+                raise KeyError(f"topic {topic!r} not advertised")
+            if entry.latched:
+                entry.history.append((bytes(data), stamp))
+        entry.channel.log(bytes(data), log_time=stamp)
+        self.published += 1
+
+    def _resend_latched(self, topic: str) -> None:
+        with self._lock:
+            entry = self._topics.get(topic)
+            backlog = list(entry.history) if entry is not None and entry.latched else []
+        # Every subscriber of the channel gets the copies; for a latched topic (the last state)
+        # a repeat is harmless, a miss would leave a late client without the mesh or the modes.
+        for data, stamp in backlog:
+            entry.channel.log(data, log_time=stamp)  # type: ignore[union-attr]
+
+
+# --- live: raw DDS subscriptions --------------------------------------------------------------
+class LiveForwarder:
+    """Subscribe (raw, no decode) to every /launchdiv topic on the graph and forward the bytes.
+
+    Known contract topics are subscribed at once with their contract QoS; any other /launchdiv
+    topic is picked up by a discovery timer (``discovery_period_s``) with its publisher's
+    durability, so added topics (viz, vehicle structure) are served without a code change.
+    """
+
+    def __init__(self, bridge: FoxgloveBridge, node: Any, *, discovery_period_s: float = 0.5,
+                 extra_topics: dict[str, str] | None = None) -> None:
+        self.bridge = bridge
+        self.node = node
+        self._subscriptions: dict[str, Any] = {}
+        for name, type_name in {**topics.TOPIC_TYPES, **(extra_topics or {})}.items():
+            spec = topics.TOPIC_QOS.get(name)
+            self._subscribe(name, type_name, latched=spec.latched if spec else False,
+                            depth=spec.depth if spec else 100)
+        self._timer = node.create_timer(discovery_period_s, self.discover)
+
+    def _subscribe(self, name: str, type_name: str, *, latched: bool, depth: int) -> None:
+        import importlib
+
+        from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+        from launchdiv_ros.bag import msgdefs
+
+        if name in self._subscriptions:
+            return
+        package, message = msgdefs.split_type(type_name)
+        msg_class = getattr(importlib.import_module(f"{package}.msg"), message)
+        self.bridge.advertise(name, type_name, latched=latched, depth=depth)
+        qos = QoSProfile(
+            history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=ReliabilityPolicy.RELIABLE,
+            durability=(DurabilityPolicy.TRANSIENT_LOCAL if latched
+                        else DurabilityPolicy.VOLATILE),
+        )
+
+        def forward(data: bytes, topic: str = name) -> None:
+            self.bridge.publish(topic, data)
+
+        self._subscriptions[name] = self.node.create_subscription(
+            msg_class, name, forward, qos, raw=True)
+
+    def discover(self) -> None:
+        """Subscribe to /launchdiv topics that appeared since the last look."""
+        from rclpy.qos import DurabilityPolicy
+
+        for name, types in self.node.get_topic_names_and_types():
+            if not name.startswith(topics.NAMESPACE + "/") or name in self._subscriptions:
+                continue
+            if len(types) != 1:
+                continue  # a topic with two types is a graph error; serve neither
+            infos = self.node.get_publishers_info_by_topic(name)
+            latched = any(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
+                          for i in infos)
+            depth = max([i.qos_profile.depth for i in infos] + [1]) if latched else 1000
+            try:
+                self._subscribe(name, types[0], latched=latched, depth=depth)
+            except BagError as err:  # no installed .msg: cannot give a schema, so do not serve
+                self.node.get_logger().warning(f"foxglove: skipping {name}: {err}")
+
+
+class LiveBridgeThread:
+    """A bridge plus its own rclpy context, node and executor, spun in a daemon thread.
+
+    Its own context keeps it independent of whatever the calling process does with rclpy.
+    """
+
+    def __init__(self, *, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT) -> None:
+        self.bridge = FoxgloveBridge(host=host, port=port)
+        self._context: Any = None
+        self._executor: Any = None
+        self._thread: threading.Thread | None = None
+        self.node: Any = None
+
+    def start(self) -> int:
+        from launchdiv_ros import rosenv
+
+        rosenv.prepare()
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+
+        port = self.bridge.start()
+        self._context = rclpy.Context()
+        rclpy.init(context=self._context)
+        self.node = rclpy.create_node("launchdiv_foxglove_bridge", context=self._context)
+        LiveForwarder(self.bridge, self.node)
+        self._executor = SingleThreadedExecutor(context=self._context)
+        self._executor.add_node(self.node)
+        self._thread = threading.Thread(target=self._spin, name="foxglove-bridge", daemon=True)
+        self._thread.start()
+        return port
+
+    def _spin(self) -> None:
+        from rclpy.executors import ExternalShutdownException
+
+        with contextlib.suppress(ExternalShutdownException):
+            self._executor.spin()
+
+    def stop(self) -> None:
+        if self._context is not None:
+            self._executor.shutdown(timeout_sec=1.0)
+            self.node.destroy_node()
+            self._context.try_shutdown()
+            self._context = None
+        if self._thread is not None:
+            self._thread.join(timeout=2.0)
+        self.bridge.stop()
+
+    def __enter__(self) -> LiveBridgeThread:
+        self.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
+
+
+# --- replay: straight from a bag --------------------------------------------------------------
+@dataclass(frozen=True)
+class BagRecord:
+    topic: str
+    type_name: str
+    schema_text: str
+    latched: bool
+    log_time_ns: int
+    data: bytes
+
+
+def mcap_files(bag: str | Path) -> list[Path]:
+    """The .mcap files of a rosbag2 directory (in order), or the file itself."""
+    path = Path(bag)
+    if path.is_dir():
+        files = sorted(path.glob("*.mcap"))
+        if not files:
+            raise BagError(f"bag = {str(path)!r}: no .mcap file in the directory")
+        return files
+    if path.is_file():
+        return [path]
+    raise BagError(f"bag = {str(path)!r}: no such file or directory")
+
+
+def _latched(channel_metadata: dict[str, str]) -> bool:
+    return "transient_local" in channel_metadata.get("offered_qos_profiles", "")
+
+
+def iter_bag(bag: str | Path) -> Iterator[BagRecord]:
+    """Every message of a bag, in log-time order, with its schema text and latching."""
+    from mcap.exceptions import McapError
+    from mcap.reader import make_reader
+
+    for path in mcap_files(bag):
+        with path.open("rb") as stream:
+            try:
+                reader = make_reader(stream)
+                for schema, channel, message in reader.iter_messages(log_time_order=True):
+                    yield BagRecord(
+                        topic=channel.topic,
+                        type_name=schema.name if schema is not None else "",
+                        schema_text=schema.data.decode() if schema is not None else "",
+                        latched=_latched(dict(channel.metadata)),
+                        log_time_ns=int(message.log_time),
+                        data=bytes(message.data),
+                    )
+            except McapError as err:
+                raise BagError(f"bag = {str(path)!r}: unreadable MCAP ({err})") from err
+
+
+def stream_bag(bridge: FoxgloveBridge, bag: str | Path, *, rate: float = 1.0, loop: bool = False,
+               stop: threading.Event | None = None) -> int:
+    """Publish a bag's messages on the bridge at their recorded timing (``rate`` × speed).
+
+    rate: playback speed factor (> 0; ``math.inf`` = as fast as possible). Log times are shifted
+    to now so clients see a live-looking stream. Returns the number of messages sent.
+    """
+    if not rate > 0.0:
+        raise ConfigError("--rate", rate, "must be > 0")
+    sent = 0
+    stop = stop or threading.Event()
+    while not stop.is_set():
+        start_wall: int | None = None
+        start_log = 0
+        for record in iter_bag(bag):
+            if stop.is_set():
+                break
+            if record.topic not in bridge.topics:
+                bridge.advertise(record.topic, record.type_name, latched=record.latched,
+                                 depth=topics.TOPIC_QOS.get(record.topic, topics.LATCHED).depth,
+                                 schema_text=record.schema_text or None)
+            if start_wall is None:
+                start_wall, start_log = time.monotonic_ns(), record.log_time_ns
+            due = start_wall + (record.log_time_ns - start_log) / rate
+            delay = (due - time.monotonic_ns()) / 1e9
+            if delay > 0:
+                stop.wait(delay)
+            bridge.publish(record.topic, record.data)
+            sent += 1
+        if not loop:
+            break
+    return sent
+
+
+# --- CLI helpers ------------------------------------------------------------------------------
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--foxglove [PORT]`` and ``--host`` for ``launchdiv run`` / ``launchdiv replay``."""
+    parser.add_argument("--foxglove", nargs="?", type=int, const=DEFAULT_PORT, default=None,
+                        metavar="PORT",
+                        help=f"serve every /launchdiv topic over the Foxglove WebSocket protocol "
+                             f"(port {DEFAULT_PORT} if none given; 0 = any free port)")
+    parser.add_argument("--host", default=DEFAULT_HOST,
+                        help=f"address the Foxglove server binds (default {DEFAULT_HOST}, this "
+                             f"machine only; 0.0.0.0 exposes it to the network)")
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Standalone live bridge: ``python -m launchdiv_ros.foxglove_bridge [--port P] [--host H]``."""
+    import sys
+
+    parser = argparse.ArgumentParser(prog="launchdiv-foxglove", description=main.__doc__)
+    parser.add_argument("--port", type=int, default=DEFAULT_PORT)
+    parser.add_argument("--host", default=DEFAULT_HOST)
+    args = parser.parse_args(argv)
+    with LiveBridgeThread(host=args.host, port=args.port) as live:
+        print(f"launchdiv: foxglove server on ws://{args.host}:{live.bridge.port}",
+              file=sys.stderr)
+        try:
+            while True:
+                time.sleep(1.0)
+        except KeyboardInterrupt:
+            pass
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,249 @@
+"""The Foxglove WebSocket bridge, checked with a real client (the ``websockets`` package).
+
+The server is fed directly from Python (CDR bytes serialized by rclpy, no DDS), so the tests need no
+ROS graph; the one live test starts a publisher and the bridge in one process on an isolated
+domain. Messages are decoded client-side from the advertised ros2msg schema with mcap_ros2, an
+independent CDR decoder, and compared with what was published.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import os
+import socket
+import struct
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+from launchdiv_ros import rosenv, topics
+
+rosenv.prepare()
+
+from builtin_interfaces.msg import Time  # noqa: E402
+from mcap.records import Schema  # noqa: E402
+from mcap_ros2.decoder import DecoderFactory  # noqa: E402
+from rclpy.serialization import serialize_message  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension  # noqa: E402
+
+from launchdiv_ros.core.errors import ConfigError  # noqa: E402
+from launchdiv_ros.foxglove_bridge import (  # noqa: E402
+    SUBPROTOCOL,
+    FoxgloveBridge,
+    iter_bag,
+    stream_bag,
+)
+
+websockets = pytest.importorskip("websockets")
+
+
+def _state(t: float, run_id: str, n: int = 4) -> JointState:
+    msg = JointState()
+    msg.header.stamp = Time(sec=int(t), nanosec=round((t % 1) * 1e9))
+    msg.header.frame_id = run_id
+    msg.name = topics.station_names(n)
+    msg.position = [1e-4 * (j + 1) * (1 + t) for j in range(n)]
+    msg.velocity = [-2e-3 * j for j in range(n)]
+    msg.effort = [0.0873 - 1e-3 * j * t for j in range(n)]
+    return msg
+
+
+def _decoder(channel: dict) -> object:
+    schema = Schema(id=1, name=channel["schemaName"], encoding=channel["schemaEncoding"],
+                    data=channel["schema"].encode())
+    decode = DecoderFactory().decoder_for(channel["encoding"], schema)
+    assert decode is not None
+    return decode
+
+
+async def _collect(port: int, topic: str, count: int, *, after_subscribe=None,
+                   timeout: float = 5.0) -> tuple[dict, list[tuple[int, bytes]]]:
+    """Connect, subscribe to ``topic``, return (its advertised channel, ``count`` messages)."""
+    async with websockets.connect(f"ws://127.0.0.1:{port}", subprotocols=[SUBPROTOCOL]) as ws:
+        channels: dict[str, dict] = {}
+        deadline = time.monotonic() + timeout
+        while topic not in channels:
+            frame = await asyncio.wait_for(ws.recv(), deadline - time.monotonic())
+            if isinstance(frame, str):
+                doc = json.loads(frame)
+                if doc["op"] == "advertise":
+                    channels.update({c["topic"]: c for c in doc["channels"]})
+        channel = channels[topic]
+        await ws.send(json.dumps({"op": "subscribe",
+                                  "subscriptions": [{"id": 42, "channelId": channel["id"]}]}))
+        if after_subscribe is not None:
+            await asyncio.sleep(0.2)  # the server registers the subscription asynchronously
+            await asyncio.get_running_loop().run_in_executor(None, after_subscribe)
+        received: list[tuple[int, bytes]] = []
+        while len(received) < count:
+            frame = await asyncio.wait_for(ws.recv(), deadline - time.monotonic())
+            if isinstance(frame, bytes) and frame[0] == 1:  # MessageData
+                sub_id, log_time = struct.unpack_from("<IQ", frame, 1)
+                assert sub_id == 42
+                received.append((log_time, frame[13:]))
+        return channel, received
+
+
+@pytest.fixture
+def bridge():
+    with FoxgloveBridge(port=0) as server:
+        server.advertise_contract()
+        yield server
+
+
+def test_client_decodes_state_equal_to_published(bridge: FoxgloveBridge) -> None:
+    sent = [_state(0.001 * k, "run_0003") for k in range(5)]
+
+    def publish() -> None:
+        for k, msg in enumerate(sent):
+            bridge.publish(topics.STATE, serialize_message(msg), log_time_ns=1_000 + k)
+
+    channel, received = asyncio.run(_collect(bridge.port, topics.STATE, len(sent),
+                                             after_subscribe=publish))
+    assert channel["encoding"] == "cdr"
+    assert channel["schemaEncoding"] == "ros2msg"
+    assert channel["schemaName"] == "sensor_msgs/msg/JointState"
+    # the full concatenated definition: nested Header and Time with rosbag2's separators
+    assert "MSG: std_msgs/Header" in channel["schema"] and "=" * 80 in channel["schema"]
+    decode = _decoder(channel)
+    assert [t for t, _ in received] == [1_000 + k for k in range(len(sent))]
+    for msg, (_, data) in zip(sent, received, strict=True):
+        got = decode(data)
+        assert got.header.frame_id == "run_0003"
+        assert (got.header.stamp.sec, got.header.stamp.nanosec) == (
+            msg.header.stamp.sec, msg.header.stamp.nanosec)
+        assert list(got.name) == list(msg.name)
+        # bytes are forwarded untouched, so the doubles are bit-identical
+        assert list(got.position) == list(msg.position)
+        assert list(got.velocity) == list(msg.velocity)
+        assert list(got.effort) == list(msg.effort)
+
+
+def test_latched_topic_reaches_a_late_subscriber(bridge: FoxgloveBridge) -> None:
+    loads = Float64MultiArray()
+    loads.layout.dim = [MultiArrayDimension(label="station", size=2, stride=6),
+                        MultiArrayDimension(label=topics.LOADS_DIMS[1], size=3, stride=3)]
+    loads.data = [0.1, 2.0, -0.01, 3.4, 5.5, 0.02]
+    bridge.publish(topics.LOADS, serialize_message(loads))  # before any client exists
+    channel, received = asyncio.run(_collect(bridge.port, topics.LOADS, 1))
+    assert channel["metadata"]["durability"] == "transient_local"
+    assert list(_decoder(channel)(received[0][1]).data) == list(loads.data)
+
+
+def _listening_addresses(port: int) -> set[str]:
+    """Local addresses of LISTEN sockets on ``port`` from /proc/net/tcp{,6} (hex decoded)."""
+    found: set[str] = set()
+    for name in ("tcp", "tcp6"):
+        path = Path("/proc/net") / name
+        if not path.exists():
+            continue
+        for line in path.read_text().splitlines()[1:]:
+            fields = line.split()
+            address, port_hex = fields[1].split(":")
+            if int(port_hex, 16) != port or fields[3] != "0A":  # 0A = LISTEN
+                continue
+            raw = bytes.fromhex(address)
+            if name == "tcp":
+                found.add(socket.inet_ntop(socket.AF_INET, raw[::-1]))
+            else:
+                words = b"".join(raw[i:i + 4][::-1] for i in range(0, 16, 4))
+                found.add(socket.inet_ntop(socket.AF_INET6, words))
+    return found
+
+
+@pytest.mark.skipif(not Path("/proc/net/tcp").exists(), reason="needs Linux /proc/net")
+def test_default_binds_loopback_only() -> None:
+    with FoxgloveBridge(port=0) as loopback:
+        assert loopback.host == "127.0.0.1"
+        assert _listening_addresses(loopback.port) == {"127.0.0.1"}
+    # the check can fail: an explicit wildcard host shows up as such
+    with FoxgloveBridge(host="0.0.0.0", port=0) as everywhere:
+        assert _listening_addresses(everywhere.port) == {"0.0.0.0"}
+
+
+def test_bad_host_and_port_are_refused() -> None:
+    with pytest.raises(ConfigError, match="--host"):
+        FoxgloveBridge(host="not a host")
+    with pytest.raises(ConfigError, match="--foxglove"):
+        FoxgloveBridge(port=70000)
+
+
+def _write_bag(path: Path, messages: list[JointState]) -> None:
+    from mcap_ros2.writer import Writer
+
+    from launchdiv_ros.bag.msgdefs import message_definition
+
+    with path.open("wb") as stream:
+        writer = Writer(stream)
+        schema = writer.register_msgdef("sensor_msgs/msg/JointState",
+                                        message_definition("sensor_msgs/msg/JointState"))
+        for k, msg in enumerate(messages):
+            writer.write_message(topic=topics.STATE, schema=schema, message={
+                "header": {"stamp": {"sec": msg.header.stamp.sec,
+                                     "nanosec": msg.header.stamp.nanosec},
+                           "frame_id": msg.header.frame_id},
+                "name": list(msg.name), "position": list(msg.position),
+                "velocity": list(msg.velocity), "effort": list(msg.effort)},
+                log_time=10_000_000 * (k + 1), publish_time=10_000_000 * (k + 1))
+        writer.finish()
+
+
+def test_replay_from_bag_forwards_recorded_bytes_at_recorded_pace(tmp_path: Path) -> None:
+    sent = [_state(0.001 * k, "run_0001") for k in range(4)]
+    bag = tmp_path / "bag_0.mcap"
+    _write_bag(bag, sent)
+    records = list(iter_bag(tmp_path))
+    assert [r.topic for r in records] == [topics.STATE] * 4
+    with FoxgloveBridge(port=0) as server:
+        server.advertise(topics.STATE, "sensor_msgs/msg/JointState")
+        elapsed: list[float] = []
+
+        def replay() -> None:
+            start = time.monotonic()
+            assert stream_bag(server, tmp_path, rate=1.0) == 4
+            elapsed.append(time.monotonic() - start)
+
+        channel, received = asyncio.run(_collect(server.port, topics.STATE, 4,
+                                                 after_subscribe=replay))
+    decode = _decoder(channel)
+    for msg, (_, data) in zip(sent, received, strict=True):
+        assert list(decode(data).effort) == list(msg.effort)
+    # recorded spacing 10 ms → 30 ms from first to last at rate 1 (generous upper bound for CI)
+    assert 0.025 <= elapsed[0] < 1.0
+
+
+def test_live_dds_messages_are_forwarded(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A real DDS publisher → raw subscription → bridge → WebSocket client."""
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(200 + os.getpid() % 31))
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    from launchdiv_ros.foxglove_bridge import LiveBridgeThread
+
+    with LiveBridgeThread(port=0) as live:
+        node = live.node
+        publisher = node.create_publisher(JointState, topics.STATE,
+                                          topics.qos_profile(topics.STATE))
+        sent = _state(0.002, "run_live")
+        stop = threading.Event()
+
+        def publish_until_received() -> None:
+            # discovery takes a moment: publish repeatedly until the client has what it needs
+            while not stop.is_set():
+                publisher.publish(sent)
+                stop.wait(0.05)
+
+        def start_publishing() -> None:
+            threading.Thread(target=publish_until_received, daemon=True).start()
+
+        try:
+            channel, received = asyncio.run(_collect(live.bridge.port, topics.STATE, 1,
+                                                     after_subscribe=start_publishing,
+                                                     timeout=15.0))
+        finally:
+            stop.set()
+    got = _decoder(channel)(received[0][1])
+    assert got.header.frame_id == "run_live"
+    assert list(got.position) == list(sent.position)
