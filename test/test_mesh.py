@@ -1,0 +1,285 @@
+"""Surface panel mesh: closedness, orientation, symmetry, wakes and the closed-form areas and
+volumes it must converge to (launchdiv_ros.core.aero.mesh)."""
+
+from __future__ import annotations
+
+import itertools
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from launchdiv_ros.core.aero.mesh import (
+    BASE,
+    BODY,
+    FIN,
+    PanelMesh,
+    Resolution,
+    check_mesh,
+    cosine_nodes,
+    mesh_body_of_revolution,
+    mesh_vehicle,
+)
+from launchdiv_ros.core.errors import InputError, MeshError, UnsupportedError
+from launchdiv_ros.core.geometry import NOSE_SHAPES, nose_volume
+from launchdiv_ros.core.vehicle import Fins, Geometry, Nose, Section, load_vehicle
+
+SAMPLE = Path(__file__).resolve().parents[1] / "config" / "sample_vehicle.yaml"
+COARSE = Resolution.preset("coarse")
+
+
+def sphere(radius: float, rings: int, circumferential: int) -> PanelMesh:
+    theta = np.linspace(0.0, math.pi, rings + 1)
+    return mesh_body_of_revolution(radius * (1.0 - np.cos(theta)), radius * np.sin(theta),
+                                   "closed", circumferential)
+
+
+def spheroid(a: float, b: float, rings: int, circumferential: int) -> PanelMesh:
+    theta = np.linspace(0.0, math.pi, rings + 1)
+    return mesh_body_of_revolution(a * (1.0 - np.cos(theta)), b * np.sin(theta), "closed",
+                                   circumferential)
+
+
+@pytest.fixture(scope="module")
+def sample_geometry() -> Geometry:
+    return load_vehicle(str(SAMPLE)).geometry
+
+
+@pytest.fixture(scope="module")
+def sample_mesh(sample_geometry: Geometry) -> PanelMesh:
+    return mesh_vehicle(sample_geometry, COARSE)
+
+
+def assert_mirror(mesh: PanelMesh) -> None:
+    m = mesh.mirror_index
+    n = mesh.panel_count
+    assert np.array_equal(m[m], np.arange(n))
+    assert np.all(m != np.arange(n))
+    image = mesh.centroids[m] * np.array([1.0, -1.0, 1.0])
+    np.testing.assert_allclose(image, mesh.centroids, atol=1e-9)
+    np.testing.assert_allclose(mesh.areas[m], mesh.areas, rtol=1e-9)
+    assert np.all(mesh.component[m] == mesh.component) or mesh.component.max() >= FIN
+
+
+# ---------------------------------------------------------------------------- closed forms
+
+
+def test_sphere_area_and_volume_converge_to_closed_forms() -> None:
+    radius = 0.7
+    area_errors, volume_errors = [], []
+    for n in (8, 16, 32):
+        mesh = sphere(radius, n, 2 * n)
+        check_mesh(mesh)
+        area_errors.append(abs(mesh.surface_area / (4 * math.pi * radius**2) - 1.0))
+        volume_errors.append(abs(mesh.volume / (4 * math.pi * radius**3 / 3) - 1.0))
+    # An inscribed polyhedron: second order, each doubling cuts the error ≈ 4×.
+    assert area_errors[-1] < 0.003 and volume_errors[-1] < 0.006
+    for coarse, fine in itertools.pairwise(area_errors):
+        assert fine < coarse / 3.5
+    for coarse, fine in itertools.pairwise(volume_errors):
+        assert fine < coarse / 3.5
+
+
+def test_spheroid_volume_converges_to_4_pi_a_b2_over_3() -> None:
+    a, b = 3.0, 0.5
+    exact = 4.0 * math.pi * a * b * b / 3.0
+    errors = []
+    for n in (12, 24, 48):
+        mesh = spheroid(a, b, n, n)
+        check_mesh(mesh)
+        errors.append(abs(mesh.volume / exact - 1.0))
+    assert errors[-1] < 0.005
+    assert errors[1] < errors[0] / 3.5 and errors[2] < errors[1] / 3.5
+
+
+def test_cone_cylinder_flat_base_area_and_volume() -> None:
+    radius, nose, body = 0.1, 0.5, 1.0
+    geometry = Geometry(nose=Nose("cone", nose, 2 * radius), sections=(Section(body, 2 * radius),),
+                        base="flat")
+    slant = math.hypot(nose, radius)
+    area = math.pi * radius * slant + 2 * math.pi * radius * body + math.pi * radius**2
+    volume = math.pi * radius**2 * (nose / 3.0 + body)
+    errors = []
+    for circumferential in (8, 16, 32):
+        mesh = mesh_vehicle(geometry, Resolution(10, circumferential, 4, 2))
+        check_mesh(mesh)
+        # Straight generators: the only error is the polygonal ring, factor sin(2π/n)·n/2π for
+        # the volume and sin(π/n)·n/π for the area (exact for this faceted body).
+        ring_volume = math.sin(2 * math.pi / circumferential) * circumferential / (2 * math.pi)
+        assert mesh.volume == pytest.approx(volume * ring_volume, rel=1e-9)
+        errors.append(abs(mesh.surface_area / area - 1.0))
+    assert errors[-1] < 0.007
+    assert errors[1] < errors[0] / 3.5 and errors[2] < errors[1] / 3.5
+
+
+# ---------------------------------------------------------------------------- closedness
+
+
+@pytest.mark.parametrize("shape", NOSE_SHAPES)
+@pytest.mark.parametrize("base", ["flat", "closed"])
+def test_every_nose_shape_and_base_is_closed_outward_and_converges(shape: str, base: str) -> None:
+    radius = 0.08
+    sections = (Section(1.0, 0.16),) + ((Section(0.3, 0.0),) if base == "closed" else ())
+    geometry = Geometry(nose=Nose(shape, 0.5, 0.16), sections=sections, base=base)
+    exact = nose_volume(shape, 0.5, radius) + math.pi * radius**2 * 1.0
+    if base == "closed":
+        exact += math.pi * radius**2 * 0.3 / 3.0
+    errors = []
+    for resolution in (Resolution(12, 8, 4, 2), Resolution(24, 16, 4, 2), Resolution(48, 32, 4, 2)):
+        mesh = mesh_vehicle(geometry, resolution)
+        check_mesh(mesh)
+        assert mesh.volume > 0.0
+        assert np.all(mesh.normals[mesh.component == BODY, 0] > -1.0)
+        # Side normals point away from the axis.
+        body = mesh.component == BODY
+        yz = mesh.centroids[body, 1:]
+        radial = yz / np.linalg.norm(yz, axis=1)[:, None]
+        assert np.all(np.einsum("ij,ij->i", mesh.normals[body, 1:], radial) > 0.0)
+        assert (BASE in mesh.component) == (base == "flat")
+        assert_mirror(mesh)
+        errors.append(abs(mesh.volume / exact - 1.0))
+    assert errors[-1] < 0.01
+    assert errors[2] < errors[1] < errors[0]
+
+
+def test_profile_body_is_closed() -> None:
+    geometry = Geometry(profile_x=[0.0, 0.2, 0.8, 1.2], profile_radius=[0.0, 0.05, 0.06, 0.04],
+                        base="flat")
+    mesh = mesh_vehicle(geometry, COARSE)
+    check_mesh(mesh)
+    # Straight generators between profile points: only the polygonal ring error remains.
+    x, r = geometry.outline
+    exact = float(np.sum(math.pi * np.diff(x) * (r[:-1] ** 2 + r[:-1] * r[1:] + r[1:] ** 2) / 3))
+    n = COARSE.circumferential
+    assert mesh.volume == pytest.approx(exact * math.sin(2 * math.pi / n) * n / (2 * math.pi),
+                                        rel=1e-9)
+    for shoulder in (0.2, 0.8):
+        assert np.any(np.isclose(mesh.vertices[:, 0], shoulder, rtol=0.0, atol=1e-12))
+
+
+def test_tip_and_closed_tail_are_triangles() -> None:
+    mesh = sphere(1.0, 10, 12)
+    triangles = mesh.panels[:, 3] == mesh.panels[:, 2]
+    x = mesh.centroids[:, 0]
+    assert np.count_nonzero(triangles) == 24
+    assert np.all((x[triangles] < 0.2) | (x[triangles] > 1.8))
+    assert np.all(~triangles[(x > 0.2) & (x < 1.8)])
+
+
+def test_flat_base_disc_has_triangles_at_centre_and_faces_aft() -> None:
+    geometry = Geometry(nose=Nose("cone", 0.5, 0.2), sections=(Section(1.0, 0.2),), base="flat")
+    mesh = mesh_vehicle(geometry, Resolution(10, 24, 4, 2))
+    base = mesh.component == BASE
+    np.testing.assert_allclose(mesh.normals[base], np.tile([1.0, 0.0, 0.0], (base.sum(), 1)),
+                               atol=1e-12)
+    triangles = base & (mesh.panels[:, 3] == mesh.panels[:, 2])
+    assert np.count_nonzero(triangles) == 24
+    n = 24
+    polygon = 0.5 * n * math.sin(2 * math.pi / n) * 0.1**2
+    assert mesh.areas[base].sum() == pytest.approx(polygon, rel=1e-12)
+
+
+# ---------------------------------------------------------------------------- symmetry, wakes
+
+
+def test_mirror_index_is_an_involution_mapping_y_to_minus_y(sample_mesh: PanelMesh) -> None:
+    assert_mirror(sample_mesh)
+    assert_mirror(sphere(1.0, 6, 8))
+    image = sample_mesh.mirrored()
+    check_mesh(image)
+    np.testing.assert_allclose(image.centroids, sample_mesh.centroids[sample_mesh.mirror_index],
+                               atol=1e-12)
+    np.testing.assert_allclose(image.normals,
+                               sample_mesh.normals[sample_mesh.mirror_index], atol=1e-9)
+
+
+def test_no_panel_straddles_the_pitch_plane(sample_mesh: PanelMesh) -> None:
+    y = sample_mesh.corners[:, :, 1]
+    tol = 1e-12
+    assert not np.any((y.max(axis=1) > tol) & (y.min(axis=1) < -tol))
+
+
+def test_stretched_scales_x_about_the_nose_tip(sample_mesh: PanelMesh) -> None:
+    stretched = sample_mesh.stretched(1.25)
+    check_mesh(stretched)
+    assert stretched.volume == pytest.approx(1.25 * sample_mesh.volume, rel=1e-12)
+    np.testing.assert_allclose(stretched.vertices[:, 0], 1.25 * sample_mesh.vertices[:, 0])
+    assert np.array_equal(stretched.panels, sample_mesh.panels)
+    with pytest.raises(InputError):
+        sample_mesh.stretched(0.0)
+
+
+# ---------------------------------------------------------------------------- presets, errors
+
+
+def test_preset_panel_counts(sample_geometry: Geometry) -> None:
+    counts = {name: mesh_vehicle(sample_geometry, Resolution.preset(name)).panel_count
+              for name in ("coarse", "default", "fine")}
+    assert 300 <= counts["coarse"] <= 600
+    assert counts["default"] >= 2000
+    assert counts["fine"] >= 6000
+    with pytest.raises(InputError):
+        Resolution.preset("medium")
+
+
+@pytest.mark.parametrize("field,value", [("circumferential", 2), ("circumferential", 7),
+                                         ("axial", 1), ("chordwise", 1), ("spanwise", 0)])
+def test_degenerate_resolution_raises_mesh_error(field: str, value: int) -> None:
+    counts = {"axial": 10, "circumferential": 8, "chordwise": 4, "spanwise": 2, field: value}
+    with pytest.raises(MeshError, match=field):
+        Resolution(**counts)
+
+
+def test_degenerate_outline_raises_mesh_error() -> None:
+    with pytest.raises(MeshError):
+        mesh_body_of_revolution([0.0, 1.0, 2.0], [0.0, 1.0, 0.0], "closed", 2)
+    with pytest.raises(MeshError):
+        mesh_body_of_revolution([0.0, 1.0, 1.0], [0.0, 1.0, 0.0], "closed", 8)
+    with pytest.raises(MeshError):
+        mesh_body_of_revolution([0.0, 1.0, 2.0], [0.0, 1.0, 0.5], "closed", 8)
+    with pytest.raises(MeshError):
+        mesh_body_of_revolution([0.0, 1.0], [0.0, 1.0], "flat", 8)
+
+
+def test_check_mesh_catches_flipped_open_and_degenerate_meshes(sample_mesh: PanelMesh) -> None:
+    m = sample_mesh
+    reversed_loops = m.panels[:, ::-1].copy()
+    triangles = m.panels[:, 3] == m.panels[:, 2]
+    reversed_loops[triangles] = m.panels[triangles][:, [2, 1, 0, 0]]
+    flipped = PanelMesh(m.vertices, reversed_loops, m.component, m.mirror_index, m.wake_edges,
+                        m.wake_upper, m.wake_lower)
+    with pytest.raises(MeshError, match="volume"):
+        check_mesh(flipped)
+    one = m.panels.copy()
+    quad = int(np.flatnonzero(~triangles)[10])
+    one[quad] = one[quad, ::-1]
+    with pytest.raises(MeshError, match=r"twice|open"):
+        check_mesh(PanelMesh(m.vertices, one, m.component, m.mirror_index, m.wake_edges,
+                             m.wake_upper, m.wake_lower))
+    keep = np.arange(m.panel_count) != 3
+    with pytest.raises(MeshError, match="open"):
+        check_mesh(PanelMesh(m.vertices, m.panels[keep], m.component[keep],
+                             np.zeros(keep.sum(), dtype=int), m.wake_edges[:0], m.wake_upper[:0],
+                             m.wake_lower[:0]))
+    collapsed = m.panels.copy()
+    collapsed[7] = (collapsed[7, 0], collapsed[7, 0], collapsed[7, 1], collapsed[7, 1])
+    with pytest.raises(MeshError, match="degenerate"):
+        check_mesh(PanelMesh(m.vertices, collapsed, m.component, m.mirror_index, m.wake_edges,
+                             m.wake_upper, m.wake_lower))
+
+
+def test_cosine_nodes_cluster_at_both_ends() -> None:
+    nodes = cosine_nodes(10)
+    assert nodes[0] == 0.0 and nodes[-1] == 1.0
+    steps = np.diff(nodes)
+    assert steps[0] < steps[5] / 5 and steps[-1] < steps[5] / 5
+    np.testing.assert_allclose(steps, steps[::-1], atol=1e-15)
+
+
+def test_unsymmetric_fin_roll_is_refused() -> None:
+    fins = Fins(4, 0.2, 0.1, 0.1, 0.1, 1.2, 0.005, roll_deg=30.0)
+    geometry = Geometry(nose=Nose("cone", 0.5, 0.16), sections=(Section(1.0, 0.16),),
+                        base="flat", fins=fins)
+    with pytest.raises(UnsupportedError, match="roll_deg"):
+        mesh_vehicle(geometry, COARSE)
