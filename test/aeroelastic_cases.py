@@ -107,3 +107,23 @@ def slender_vehicle(stations: int = 10) -> tuple[SimpleNamespace, StationLoads, 
     cm[0] = 0.05
     info = {"mass": mass, "inertia": inertia, "rigidity": rigidity}
     return basis, loads(x, cn, cm), info
+
+
+def stand_in_prepared(vehicle):
+    """A Prepared for a real vehicle file without the panel method or the TMM.
+
+    The modal basis is the Hermite-element basis of the vehicle's own lumped structure; the loads
+    are a slender-body stand-in (C_Nα = 2 on the nose stations, 8 on the last station). For the
+    CLI and pipeline plumbing tests only; the physics tests use the real factories.
+    """
+    from launchdiv_ros.core.pipeline import Prepared
+
+    structure = vehicle.structure
+    basis = beam_basis(
+        structure.x, structure.mass, structure.rotary_inertia, structure.flexural_rigidity,
+        count=vehicle.analysis.modes,
+    )
+    cn = np.zeros(structure.x.size)
+    cn[0], cn[1] = 1.2, 0.8
+    cn[-1] = 8.0
+    return Prepared(loads=loads(structure.x, cn, d_ref=vehicle.reference.diameter), basis=basis)

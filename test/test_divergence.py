@@ -179,3 +179,110 @@ def test_sweep_refuses_bad_lambda_lists(vehicle):
         divergence_sweep(basis, station_loads, (1e4,), ALPHA0, 1e-3, 0.018, 0.02, 8e3)
     with pytest.raises(InputError, match="reference_lambda"):
         divergence_sweep(basis, station_loads, (1e4,), ALPHA0, 1e-3, 0.018, 0.015, 0.0)
+
+
+# --- the pipeline and the CLI, on the sample vehicle file with stand-in loads and modes -------
+
+RUN_KEYS = {
+    "lambda_N", "phi_nose_rad", "phi_tail_rad", "phi_average_rad", "phi_initial_rad",
+    "delta_phi_rad", "state",
+}
+DOCUMENT_KEYS = {
+    "alpha_deg", "compare_time_s", "runs", "lambda_div_N", "reference_lambda_N",
+    "margin_percent", "bracketed", "stability_boundary",
+}
+
+
+@pytest.fixture
+def stand_in(monkeypatch):
+    """Replace the panel-method and TMM factories by the stand-in (plumbing tests only)."""
+    from aeroelastic_cases import stand_in_prepared
+
+    from launchdiv_ros.core import pipeline
+
+    monkeypatch.setattr(pipeline, "prepare", lambda vehicle, *a, **k: stand_in_prepared(vehicle))
+
+
+def _cli(capsys, *argv):
+    from launchdiv_ros.cli import main
+
+    code = main(list(argv))
+    captured = capsys.readouterr()
+    return code, captured.out, captured.err
+
+
+def test_cli_divergence_json_has_the_exact_keys(stand_in, capsys, tmp_path):
+    import json
+
+    from launchdiv_ros.cli.common import SAMPLE_VEHICLE
+
+    plot = tmp_path / "div.png"
+    code, out, _ = _cli(
+        capsys, "divergence", str(SAMPLE_VEHICLE), "--lambda-range", "20000:50000:5000",
+        "--json", "--plot", str(plot),
+    )
+    assert code == 0
+    document = json.loads(out)
+    assert set(document) == DOCUMENT_KEYS
+    assert [run["lambda_N"] for run in document["runs"]] == [
+        20000.0, 25000.0, 30000.0, 35000.0, 40000.0, 45000.0, 50000.0
+    ]
+    for run in document["runs"]:
+        assert set(run) == RUN_KEYS
+        assert run["state"] == ("stable" if run["delta_phi_rad"] < 0 else "unstable")
+        assert run["phi_initial_rad"] == pytest.approx(math.radians(5.0), rel=1e-15)
+    assert document["bracketed"] is True
+    assert 30000.0 < document["lambda_div_N"] < 35000.0
+    assert document["margin_percent"] == pytest.approx(
+        100 * (document["lambda_div_N"] - 8000.0) / 8000.0, rel=1e-12
+    )
+    assert set(document["stability_boundary"]) == {"lambda_N", "kind"}
+    assert document["stability_boundary"]["kind"] in ("divergence", "flutter")
+    assert plot.stat().st_size > 10_000
+
+
+def test_cli_divergence_not_bracketed_says_so(stand_in, capsys):
+    import json
+
+    from launchdiv_ros.cli.common import SAMPLE_VEHICLE
+
+    code, out, _ = _cli(capsys, "divergence", str(SAMPLE_VEHICLE), "--lambda", "8000,8500",
+                        "--json")
+    assert code == 0
+    document = json.loads(out)
+    assert document["bracketed"] is False
+    assert document["lambda_div_N"] is None and document["margin_percent"] is None
+    code, out, _ = _cli(capsys, "divergence", str(SAMPLE_VEHICLE), "--lambda", "8000,8500")
+    assert code == 0
+    assert "not bracketed" in out and "--lambda-range" in out
+    assert "exact stability boundary" in out
+
+
+@pytest.mark.parametrize(
+    ("option", "value"),
+    [
+        ("--lambda", "8000,abc"),
+        ("--lambda", "8000,,9000"),
+        ("--lambda", "-5"),
+        ("--lambda-range", "1000:2000"),
+        ("--lambda-range", "1000:2000:0"),
+        ("--lambda-range", "3000:2000:100"),
+        ("--lambda-range", "a:2000:100"),
+        ("--alpha-deg", "five"),
+    ],
+)
+def test_cli_divergence_malformed_values_exit_2_naming_the_option(capsys, option, value):
+    from launchdiv_ros.cli.common import SAMPLE_VEHICLE
+
+    code, out, err = _cli(capsys, "divergence", str(SAMPLE_VEHICLE), option, value)
+    assert code == 2
+    assert option in err and "Traceback" not in err
+    assert out == ""
+
+
+def test_lambda_range_is_inclusive_of_stop():
+    from launchdiv_ros.cli.divergence import parse_lambda_list, parse_lambda_range
+
+    assert parse_lambda_range("6000:12000:500") == [6000.0 + 500.0 * i for i in range(13)]
+    assert parse_lambda_range("0.1:0.3:0.1") == pytest.approx([0.1, 0.2, 0.3], rel=1e-12)
+    assert parse_lambda_list("8000, 8500,9000") == [8000.0, 8500.0, 9000.0]

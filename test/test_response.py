@@ -191,3 +191,55 @@ def test_mismatched_stations_are_refused(vehicle):
     other = loads(basis.stations_x[:-1], np.ones(basis.stations_x.size - 1))
     with pytest.raises(InputError, match="stations"):
         simulate_gust(basis, other, 1e4, ALPHA0, 1e-3, 0.018)
+
+
+# --- launchdiv respond, on the sample vehicle file with stand-in loads and modes ------------
+
+
+@pytest.fixture
+def stand_in(monkeypatch):
+    """Replace the panel-method and TMM factories by the stand-in (plumbing tests only)."""
+    from aeroelastic_cases import stand_in_prepared
+
+    from launchdiv_ros.core import pipeline
+
+    monkeypatch.setattr(pipeline, "prepare", lambda vehicle, *a, **k: stand_in_prepared(vehicle))
+
+
+def test_cli_respond_json_document(stand_in, capsys, tmp_path):
+    import json
+
+    from aeroelastic_cases import stand_in_prepared
+
+    from launchdiv_ros.cli import main
+    from launchdiv_ros.cli.common import SAMPLE_VEHICLE, load_config
+
+    plot = tmp_path / "response.png"
+    code = main(["respond", str(SAMPLE_VEHICLE), "--lambda", "8000", "--alpha-deg", "2",
+                 "--json", "--plot", str(plot)])
+    out = capsys.readouterr().out
+    assert code == 0
+    document = json.loads(out)
+    assert set(document) == {
+        "lambda_N", "alpha_deg", "time_s", "stations_x_m", "deflection_m", "local_incidence_rad"
+    }
+    assert document["lambda_N"] == 8000.0
+    assert document["alpha_deg"] == pytest.approx(2.0, rel=1e-14)
+    assert len(document["time_s"]) == 19
+    assert np.shape(document["deflection_m"]) == (19, 10)
+    # The document is the response of the stand-in inputs, value for value.
+    prepared = stand_in_prepared(load_config(str(SAMPLE_VEHICLE)))
+    direct = simulate_gust(prepared.basis, prepared.loads, 8000.0, math.radians(2.0), 1e-3, 0.018)
+    np.testing.assert_allclose(document["local_incidence_rad"], direct.local_incidence, rtol=1e-15)
+    assert plot.stat().st_size > 10_000
+
+
+@pytest.mark.parametrize("value", ["abc", "nan", "-1"])
+def test_cli_respond_bad_lambda_exits_2_naming_it(capsys, value):
+    from launchdiv_ros.cli import main
+    from launchdiv_ros.cli.common import SAMPLE_VEHICLE
+
+    code = main(["respond", str(SAMPLE_VEHICLE), f"--lambda={value}"])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert "--lambda" in err and "Traceback" not in err

@@ -1,0 +1,128 @@
+"""``launchdiv divergence CONFIG [--alpha-deg A] [--lambda L1,L2,... | --lambda-range
+START:STOP:STEP] [--json] [--plot FILE.png]``.
+
+The paper's Table 1 (λ, φ_nose, φ_tail, φ_average, φ_initial, Δφ, state), λ_div by linear
+interpolation, the margin against flight.reference_lambda, and the exact stability boundary.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from typing import TYPE_CHECKING
+
+from launchdiv_ros.cli.common import add_config_argument, load_config, print_json
+from launchdiv_ros.cli.respond import add_common_options, parse_number
+from launchdiv_ros.core.errors import InputError
+
+if TYPE_CHECKING:
+    from launchdiv_ros.core.pipeline import DivergenceReport
+
+# A range longer than this is almost certainly a typo in STEP (each λ is one response).
+MAX_RANGE_POINTS = 100_000
+
+
+def parse_lambda_list(text: str) -> list[float]:
+    """``--lambda 8000,8500,9000``: comma-separated λ values, N (> 0)."""
+    parts = [part.strip() for part in text.split(",")]
+    if not parts or any(not part for part in parts):
+        raise InputError(f"--lambda = {text!r}: must be comma-separated numbers, e.g. 8000,8500")
+    return [parse_number("--lambda", part, positive=True) for part in parts]
+
+
+def parse_lambda_range(text: str) -> list[float]:
+    """``--lambda-range START:STOP:STEP``: START, START+STEP, ... up to STOP inclusive, N."""
+    parts = text.split(":")
+    if len(parts) != 3:
+        raise InputError(f"--lambda-range = {text!r}: must be START:STOP:STEP, e.g. 6000:12000:500")
+    start, stop, step = (parse_number("--lambda-range", part) for part in parts)
+    if start <= 0.0:
+        raise InputError(f"--lambda-range = {text!r}: START must be > 0 N")
+    if step <= 0.0:
+        raise InputError(f"--lambda-range = {text!r}: STEP must be > 0 N")
+    if stop < start:
+        raise InputError(f"--lambda-range = {text!r}: STOP must be >= START")
+    count = math.floor((stop - start) / step * (1.0 + 1e-12) + 1e-9) + 1
+    if count > MAX_RANGE_POINTS:
+        raise InputError(
+            f"--lambda-range = {text!r}: {count} points, must be <= {MAX_RANGE_POINTS}"
+        )
+    return [start + i * step for i in range(count)]
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser(
+        "divergence", help="λ sweep, the paper's Table 1, λ_div, margin and stability boundary",
+        description="Sweep the divergence parameter λ = q∞·A_ref at one gust angle, read the "
+                    "nose/tail slope criterion Δφ at analysis.compare_time, interpolate λ_div "
+                    "between the last stable and the first unstable λ, and compute the exact "
+                    "stability boundary of the coupled linear system beside it.")
+    add_config_argument(p)
+    values = p.add_mutually_exclusive_group()
+    values.add_argument("--lambda", dest="lambda_list", metavar="L1,L2,...", default=None,
+                        help="λ values, N, comma-separated (default: analysis.lambda_sweep)")
+    values.add_argument("--lambda-range", dest="lambda_range", metavar="START:STOP:STEP",
+                        default=None, help="λ from START to STOP (inclusive) by STEP, N")
+    add_common_options(p)
+    p.set_defaults(handler=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from launchdiv_ros.core.pipeline import divergence_document, run_divergence
+
+    lambdas = None
+    if args.lambda_list is not None:
+        lambdas = parse_lambda_list(args.lambda_list)
+    elif args.lambda_range is not None:
+        lambdas = parse_lambda_range(args.lambda_range)
+    alpha = None if args.alpha_deg is None else parse_number("--alpha-deg", args.alpha_deg)
+    if alpha == 0.0:
+        raise InputError("--alpha-deg = 0: must be non-zero (the gust drives the response)")
+    vehicle = load_config(args.config)
+    report = run_divergence(vehicle, lambdas, alpha, args.resolution, method=args.method)
+    if args.plot:
+        from launchdiv_ros.plots.response import plot_divergence
+
+        plot_divergence(report.sweep, args.plot, report.boundary)
+    if args.json:
+        print_json(divergence_document(report))
+        return 0
+    _print_report(vehicle.name, report, args.method)
+    if args.plot:
+        print(f"plot: {args.plot}")
+    return 0
+
+
+def _print_report(name: str, report: DivergenceReport, method: str) -> None:
+    sweep = report.sweep
+    print(f"{name}: divergence, α0 = {report.alpha_deg:g}°, t_compare = {report.compare_time:g} s,"
+          f" method {method}")
+    print("     λ [N]   φ_nose [rad]  φ_tail [rad]  φ_average [rad]  φ_initial [rad]"
+          "   Δφ [rad]   state")
+    for run in sweep.runs:
+        c = run.criterion
+        print(f"  {run.lambda_N:8.1f}   {c.phi_nose:11.5f}   {c.phi_tail:11.5f}   "
+              f"{c.phi_average:14.5f}   {c.phi_initial:14.5f}   {c.delta_phi:+9.5f}   {c.state}")
+    if sweep.bracketed:
+        print(f"λ_div = {sweep.lambda_div:.1f} N (linear interpolation, Δφ = 0)")
+        print(f"margin = {sweep.margin_percent:+.1f} % against λ_ref = "
+              f"{report.reference_lambda:g} N")
+    else:
+        low, high = sweep.suggested_range if sweep.suggested_range else (math.nan, math.nan)
+        print("λ_div: not bracketed (no stable → unstable change in this sweep); "
+              f"try --lambda-range {low:.0f}:{high:.0f}:{max((high - low) / 12, 1):.0f}")
+    boundary = report.boundary
+    if boundary.lambda_N is None:
+        print(f"exact stability boundary: none ({boundary.reason})")
+    elif boundary.lambda_N == 0.0:
+        print(f"exact stability boundary: {boundary.reason}")
+    else:
+        print(f"exact stability boundary: λ = {boundary.lambda_N:.1f} N ({boundary.kind}); "
+              f"λ_ref/λ = {report.reference_lambda / boundary.lambda_N:.3f}")
+    study = report.alpha_study
+    if study is not None:
+        alphas = ", ".join(f"{math.degrees(a):g}°" for a in study.alphas_rad)
+        verdict = "same verdicts" if study.verdicts_agree else "DIFFERENT verdicts"
+        spread = ("" if study.lambda_div_spread is None
+                  else f", λ_div spread {study.lambda_div_spread:.2g} N")
+        print(f"α study ({alphas}): {verdict}, Δφ/α0 spread {study.normalised_spread:.2g}{spread}")

@@ -1,0 +1,83 @@
+"""``launchdiv respond CONFIG --lambda L [--alpha-deg A] [--json] [--plot FILE.png]``.
+
+The time history of the response to a sharp-edged gust at one λ: nose and tail local incidence
+against time (the paper's Fig. 5 and 6a).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+from launchdiv_ros.cli.common import add_config_argument, add_json_flag, load_config, print_json
+from launchdiv_ros.core.errors import InputError
+from launchdiv_ros.core.response import METHODS
+
+
+def parse_number(option: str, text: str, *, positive: bool = False) -> float:
+    """A finite float from a command-line option, or InputError naming the option."""
+    try:
+        value = float(text)
+    except (TypeError, ValueError):
+        raise InputError(f"{option} = {text!r}: must be a number") from None
+    if not math.isfinite(value):
+        raise InputError(f"{option} = {text!r}: must be finite")
+    if positive and value <= 0.0:
+        raise InputError(f"{option} = {text}: must be > 0")
+    return value
+
+
+def add_common_options(parser: argparse.ArgumentParser) -> None:
+    """--alpha-deg, --resolution, --method, --json, --plot (shared with ``divergence``)."""
+    parser.add_argument("--alpha-deg", metavar="A", default=None,
+                        help="gust angle of attack α0, deg (default: flight.alpha_deg)")
+    parser.add_argument("--resolution", default="default",
+                        help="panel mesh resolution for the loads (default: %(default)s)")
+    parser.add_argument("--method", default="held", choices=METHODS,
+                        help="held: the paper's loads held over each step (default); "
+                             "exact: matrix exponential of the coupled linear system")
+    add_json_flag(parser)
+    parser.add_argument("--plot", metavar="FILE.png", default=None, help="write a PNG plot")
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser(
+        "respond", help="gust response time history at one λ",
+        description="Response of the vehicle to a sharp-edged gust α0 at t = 0 at one "
+                    "divergence parameter λ = q∞·A_ref (N): modal superposition with the loads "
+                    "held over each step; nose and tail local incidence against time.")
+    add_config_argument(p)
+    p.add_argument("--lambda", dest="lambda_N", metavar="L", required=True,
+                   help="divergence parameter λ = q∞·A_ref, N")
+    add_common_options(p)
+    p.set_defaults(handler=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from launchdiv_ros.core.pipeline import response_document, run_response
+
+    lambda_N = parse_number("--lambda", args.lambda_N)
+    if lambda_N < 0.0:
+        raise InputError(f"--lambda = {args.lambda_N}: must be >= 0 N")
+    alpha = None if args.alpha_deg is None else parse_number("--alpha-deg", args.alpha_deg)
+    if alpha == 0.0:
+        raise InputError("--alpha-deg = 0: must be non-zero (the gust drives the response)")
+    vehicle = load_config(args.config)
+    response = run_response(vehicle, lambda_N, alpha, args.resolution, method=args.method)
+    if args.plot:
+        from launchdiv_ros.plots.response import plot_response
+
+        plot_response(response, args.plot)
+    if args.json:
+        print_json(response_document(response))
+        return 0
+    print(f"{vehicle.name}: gust response, λ = {lambda_N:g} N, "
+          f"α0 = {math.degrees(response.alpha0_rad):g}°, method {args.method}")
+    print("    t [s]   φ_nose [rad]   φ_tail [rad]   y_nose [m]    y_tail [m]")
+    for i, t in enumerate(response.time):
+        nose, tail = response.nose_incidence[i], response.tail_incidence[i]
+        print(f"  {t:7.4f}   {nose:12.6f}   {tail:12.6f}"
+              f"   {response.deflection[i, 0]:11.4e}   {response.deflection[i, -1]:11.4e}")
+    if args.plot:
+        print(f"plot: {args.plot}")
+    return 0
