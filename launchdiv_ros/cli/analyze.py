@@ -1,0 +1,72 @@
+"""``launchdiv analyze BAG [--json]``: recompute a recorded run's verdicts offline and compare.
+
+Exit codes: 0 the recomputed Δφ and λ_div agree with the monitor's recorded verdicts,
+1 they disagree (EXIT_DISAGREE), 2 a missing, corrupt or non-launchdiv bag.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+from launchdiv_ros.cli.common import add_json_flag, print_json
+
+EXIT_AGREE = 0
+EXIT_DISAGREE = 1
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser(
+        "analyze",
+        help="recompute Δφ and λ_div from a bag offline and check the recorded verdicts",
+        description="Read a recorded bag with no ROS runtime, recompute every run's Δφ and "
+        "every sweep's λ_div from /launchdiv/response/state and /launchdiv/response/run_info "
+        "with the core criterion, and compare with the monitor's verdicts on "
+        "/launchdiv/divergence/status. Exit 0 when they agree, 1 when they disagree, 2 on a "
+        "bad bag.",
+    )
+    p.add_argument("bag", metavar="BAG", help="bag directory (metadata.yaml + .mcap) or .mcap")
+    p.add_argument("--atol", type=float, default=None, metavar="RAD",
+                   help="absolute tolerance on Δφ, φ_nose, φ_tail (rad; default 1e-12)")
+    p.add_argument("--rtol", type=float, default=None,
+                   help="relative tolerance on the angles and λ_div (default 1e-9)")
+    add_json_flag(p)
+    p.set_defaults(handler=run)
+
+
+def _fmt(value: float | None, spec: str = ".6g") -> str:
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return "-"
+    return format(value, spec)
+
+
+def run(args: argparse.Namespace) -> int:
+    from launchdiv_ros.analyze import DEFAULT_ATOL_RAD, DEFAULT_RTOL, analyze_bag
+
+    report = analyze_bag(
+        args.bag,
+        atol_rad=DEFAULT_ATOL_RAD if args.atol is None else args.atol,
+        rtol=DEFAULT_RTOL if args.rtol is None else args.rtol,
+    )
+    if args.json:
+        print_json(report.to_dict())
+        return EXIT_AGREE if report.agree else EXIT_DISAGREE
+    print(f"bag {report.bag}: {report.message_count} messages"
+          + ("" if report.complete_bag else " (not closed cleanly; read to its last flush)"))
+    print(f"  {'run':<24} {'λ [N]':>10} {'Δφ recomputed [rad]':>21} {'Δφ monitor [rad]':>18} "
+          f"{'verdicts':>21}  agree")
+    for r in report.runs:
+        mine = r.recomputed.delta_phi if r.recomputed is not None else None
+        verdicts = f"{r.recomputed.state if r.recomputed else '-'}/{r.recorded_state or '-'}"
+        print(f"  {r.run_id:<24} {_fmt(r.lambda_N):>10} {_fmt(mine, '+.10e'):>21} "
+              f"{_fmt(r.recorded_delta_phi_rad, '+.10e'):>18} {verdicts:>21}  "
+              f"{'yes' if r.agree else 'NO: ' + r.reason}")
+    for s in report.sweeps:
+        label = s.sweep_id or "(sweep)"
+        verdict = "agree" if s.agree else "NO: " + s.reason
+        print(f"  sweep {label}: λ_div recomputed {_fmt(s.lambda_div_N, '.8g')} N, monitor "
+              f"{_fmt(s.recorded_lambda_div_N, '.8g')} N: {verdict}")
+    for note in report.notes:
+        print(f"  note: {note}")
+    print("AGREE" if report.agree else "DISAGREE")
+    return EXIT_AGREE if report.agree else EXIT_DISAGREE

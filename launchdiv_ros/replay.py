@@ -1,0 +1,174 @@
+"""Replay a recorded bag onto the ROS graph: every topic, serialized, at its recorded timing.
+
+Each topic gets a publisher of its recorded type with its recorded QoS: reliability and
+durability as the recording's publishers offered them (a latched topic is republished transient
+local, so a subscriber that joins late still gets its last messages). DDS discovery does not
+convey history depth, so a recorded depth of 0 is replaced by the contract's depth for launchdiv
+topics (launchdiv_ros.topics) and otherwise by the number of messages on the topic, capped.
+
+Message bytes are published as recorded (no decode); the gap between two messages is their
+log-time gap divided by ``rate``.
+"""
+
+from __future__ import annotations
+
+import importlib
+import math
+import os
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+from launchdiv_ros import topics
+from launchdiv_ros.bag import BagReader, QosProfile, TopicInfo
+from launchdiv_ros.bag.msgdefs import split_type
+from launchdiv_ros.core.errors import BagError, InputError
+
+DEFAULT_DEPTH_CAP = 10_000
+NODE_NAME = "launchdiv_replay"
+
+
+@dataclass
+class ReplayStats:
+    """What a replay published: messages per topic, passes over the bag, wall time (s)."""
+
+    published: dict[str, int] = field(default_factory=dict)
+    passes: int = 0
+    wall_time_s: float = 0.0
+    interrupted: bool = False
+
+    @property
+    def total(self) -> int:
+        """Messages published, all topics."""
+        return sum(self.published.values())
+
+
+def replay_depth(topic: TopicInfo) -> int:
+    """Keep-last depth of the replay publisher of ``topic`` (see the module docstring)."""
+    recorded = max((p.depth for p in topic.offered_qos), default=0)
+    if recorded > 0:
+        return recorded
+    contract = topics.TOPIC_QOS.get(topic.name)
+    if contract is not None:
+        return contract.depth
+    return max(1, min(topic.message_count, DEFAULT_DEPTH_CAP))
+
+
+def replay_profile(topic: TopicInfo) -> QosProfile:
+    """The QoS the replay offers on ``topic``: the recorded one, with a usable depth."""
+    offered = topic.offered_qos
+    reliable = not offered or all(p.reliability == "reliable" for p in offered)
+    return QosProfile(
+        history="keep_last",
+        depth=replay_depth(topic),
+        reliability="reliable" if reliable else "best_effort",
+        durability="transient_local" if topic.latched else "volatile",
+    )
+
+
+def _rclpy_qos(profile: QosProfile) -> Any:
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=profile.depth,
+        reliability=(
+            ReliabilityPolicy.RELIABLE
+            if profile.reliability == "reliable"
+            else ReliabilityPolicy.BEST_EFFORT
+        ),
+        durability=(
+            DurabilityPolicy.TRANSIENT_LOCAL if profile.latched else DurabilityPolicy.VOLATILE
+        ),
+    )
+
+
+def _message_class(topic: TopicInfo) -> Any:
+    package, name = split_type(topic.type)
+    try:
+        return getattr(importlib.import_module(f"{package}.msg"), name)
+    except (ImportError, AttributeError):
+        raise BagError(
+            f"topic = '{topic.name}': type {topic.type} is not installed, cannot republish"
+        ) from None
+
+
+def check_rate(rate: float) -> float:
+    """Replay rate (× recorded speed): finite and > 0."""
+    value = float(rate)
+    if not math.isfinite(value) or value <= 0.0:
+        raise InputError(f"rate = {rate!r}: must be finite and > 0 (1 = recorded speed)")
+    return value
+
+
+def replay_bag(
+    bag: str | os.PathLike[str],
+    *,
+    rate: float = 1.0,
+    loop: bool = False,
+    start_delay_s: float = 0.5,
+    linger_s: float = 0.0,
+    stop: threading.Event | None = None,
+    on_ready: Callable[[dict[str, QosProfile]], None] | None = None,
+) -> ReplayStats:
+    """Republish every topic of ``bag``; returns when done (or when ``stop`` is set).
+
+    Args:
+        bag: bag directory or .mcap file.
+        rate: playback speed, × recorded (2 = twice as fast).
+        loop: start over at the end until stopped.
+        start_delay_s: wait after creating the publishers, s, so subscribers can match.
+        linger_s: keep the publishers alive after the end, s (latched topics stay available).
+        stop: set it to end the replay early.
+        on_ready: called with topic -> offered QoS once the publishers exist.
+
+    rclpy must be initialised by the caller (the CLI does it); a private node is created.
+    """
+    rate = check_rate(rate)
+    reader = BagReader(bag)
+    if not reader.topics:
+        raise BagError(f"bag = '{bag}': holds no topics")
+    stop = stop or threading.Event()
+    from rclpy.node import Node
+
+    node = Node(NODE_NAME)
+    stats = ReplayStats(published={name: 0 for name in reader.topics})
+    started = time.monotonic()
+    try:
+        profiles = {name: replay_profile(info) for name, info in reader.topics.items()}
+        publishers = {
+            name: node.create_publisher(_message_class(info), name, _rclpy_qos(profiles[name]))
+            for name, info in reader.topics.items()
+        }
+        if on_ready is not None:
+            on_ready(profiles)
+        if stop.wait(max(0.0, float(start_delay_s))):
+            stats.interrupted = True
+            return stats
+        while True:
+            pass_start = time.monotonic()
+            first_ns: int | None = None
+            for message in reader.messages():
+                if first_ns is None:
+                    first_ns = message.log_time_ns
+                due = pass_start + (message.log_time_ns - first_ns) * 1e-9 / rate
+                delay = due - time.monotonic()
+                if delay > 0.0 and stop.wait(delay):
+                    stats.interrupted = True
+                    return stats
+                if stop.is_set():
+                    stats.interrupted = True
+                    return stats
+                publishers[message.topic].publish(message.data)
+                stats.published[message.topic] += 1
+            stats.passes += 1
+            if not loop or stop.is_set():
+                break
+        if linger_s > 0.0 and stop.wait(linger_s):
+            stats.interrupted = True
+        return stats
+    finally:
+        stats.wall_time_s = time.monotonic() - started
+        node.destroy_node()
