@@ -190,3 +190,24 @@ def message_class(topic: str) -> Any:
 
     package, _, name = TOPIC_TYPES[topic].split("/")
     return getattr(importlib.import_module(f"{package}.msg"), name)
+
+
+# --- auxiliary topics (issue 7: report from a bag alone, 3D view) ----------------------------
+# Not part of the divergence contract above (TOPIC_TYPES): recorded and served like any
+# /launchdiv topic, documented in docs/interfaces.md.
+STRUCTURE = "/launchdiv/vehicle/structure"  # latched, published by modal_basis_node
+VIZ_SURFACE = "/launchdiv/viz/surface"  # latched, viz_node: the mesh coloured by Cp
+VIZ_DEFORMATION = "/launchdiv/viz/deformation"  # viz_node: the deformed axis, every step
+MARKER_ARRAY = "visualization_msgs/msg/MarkerArray"
+STRUCTURE_DIMS: tuple[str, str] = (
+    "station", "x_m,mass_kg,rotary_inertia_kg_m2,flexural_rigidity_aft_N_m2")
+AUX_TOPIC_TYPES: dict[str, str] = {
+    STRUCTURE: FLOAT64_MULTI_ARRAY,
+    VIZ_SURFACE: MARKER_ARRAY,
+    VIZ_DEFORMATION: MARKER_ARRAY,
+}
+TOPIC_QOS.update({
+    STRUCTURE: LATCHED,
+    VIZ_SURFACE: LATCHED,
+    VIZ_DEFORMATION: QosSpec("reliable", "volatile", STATE_DEPTH),
+})
