@@ -1,0 +1,341 @@
+"""divergence_monitor_node: the paper's slope criterion online, sample by sample.
+
+Subscribes to /launchdiv/response/run_info and /launchdiv/response/state. For each run it feeds
+core.divergence.OnlineSlopeCriterion with (t, α row) as the samples arrive; once t_compare is
+reached it publishes the run's verdict on /launchdiv/divergence/status (a DiagnosticArray: every
+finished run of the sweep, then the sweep's status with λ_div by core.divergence
+.interpolate_lambda_div once the runs bracket it, and the margin). /launchdiv/divergence/unstable
+(std_msgs/Bool, latched) is True once a run of the current sweep is unstable.
+
+A run whose samples stop for ``stale_timeout`` seconds (wall time) before t_compare gets level
+STALE and no verdict; a sweep that stops before all its runs are in goes STALE the same way.
+
+Time: a sample's stamp is rounded to the step grid, t = i·Δt (Δt from the run info), exactly the
+times the stepper and the offline history use, so the interpolation at t_compare is the same.
+A sample index that jumps counts the skipped samples as lost.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from collections import deque
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Bool
+
+from launchdiv_ros import messages, topics
+from launchdiv_ros.core.divergence import (
+    OnlineSlopeCriterion,
+    SweepRun,
+    interpolate_lambda_div,
+    margin_percent,
+)
+from launchdiv_ros.core.errors import InputError
+from launchdiv_ros.core.response import step_count
+from launchdiv_ros.nodes._base import DOUBLE, descriptor, run_node
+
+NODE_NAME = "divergence_monitor_node"
+# Samples of a run whose run info has not arrived yet are held (the two topics have no joint
+# order); beyond this many the oldest are dropped and counted.
+PENDING_LIMIT = 2 * topics.STATE_DEPTH
+# A stamp is on the step grid when within this fraction of Δt of i·Δt (stamps carry ns).
+GRID_TOLERANCE = 1e-3
+
+
+@dataclass
+class RunTracker:
+    """What the monitor knows of one run."""
+
+    info: messages.RunInfo
+    criterion: OnlineSlopeCriterion
+    steps: int
+    last_wall: float
+    samples: int = 0
+    lost: int = 0
+    next_index: int = 0
+    verdict: messages.RunVerdict | None = None
+
+    @property
+    def finished(self) -> bool:
+        return self.next_index > self.steps
+
+
+@dataclass
+class SweepTracker:
+    """The runs of one sweep, by run_id."""
+
+    sweep_id: str
+    run_count: int
+    reference_lambda: float
+    alpha_deg: float
+    last_wall: float
+    runs: dict[str, RunTracker] = field(default_factory=dict)
+    stale: bool = False
+
+
+class DivergenceMonitorNode(Node):
+    """Online Δφ per run, verdicts, λ_div and the latched instability flag."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(NODE_NAME, **kwargs)
+        self.declare_parameter(
+            "stale_timeout",
+            2.0,
+            descriptor("wall time without samples after which a run is STALE, s", kind=DOUBLE,
+                       float_range=(0.01, 3600.0)),
+        )
+        self.sweep: SweepTracker | None = None
+        self.runs: dict[str, RunTracker] = {}
+        self._pending: dict[str, deque[JointState]] = {}
+        self._pending_count = 0
+        self.dropped_pending = 0
+        self.malformed = 0
+        self.received = 0
+        self.unstable = False
+        self.last_status: messages.SweepVerdict | None = None
+        self.status_publisher = self.create_publisher(
+            DiagnosticArray, topics.STATUS, topics.qos_profile(topics.STATUS)
+        )
+        self.unstable_publisher = self.create_publisher(
+            Bool, topics.UNSTABLE, topics.qos_profile(topics.UNSTABLE)
+        )
+        # run_info first: an executor serves ready subscriptions in creation order.
+        self.create_subscription(
+            DiagnosticStatus, topics.RUN_INFO, self._on_run_info,
+            topics.qos_profile(topics.RUN_INFO),
+        )
+        self.create_subscription(
+            JointState, topics.STATE, self._on_state, topics.qos_profile(topics.STATE)
+        )
+        self._publish_unstable(False)
+        self.create_timer(0.05, self._check_stale)
+
+    @property
+    def timeout(self) -> float:
+        return float(self.get_parameter("stale_timeout").value)
+
+    def _skip(self, topic: str, err: Exception) -> None:
+        self.malformed += 1
+        self.get_logger().warning(f"skipped a malformed message on {topic}: {err}")
+
+    # --- run info ------------------------------------------------------------
+
+    def _on_run_info(self, msg: DiagnosticStatus) -> None:
+        try:
+            info = messages.run_info_from_message(msg)
+            steps = step_count(info.time_step_s, info.end_time_s)
+            criterion = OnlineSlopeCriterion(info.alpha0_rad, info.compare_time_s)
+        except InputError as err:
+            self._skip(topics.RUN_INFO, err)
+            return
+        if info.run_id in self.runs:
+            return  # a transient-local repeat
+        now = time.monotonic()
+        if self.sweep is None or self.sweep.sweep_id != info.sweep_id:
+            self.sweep = SweepTracker(
+                sweep_id=info.sweep_id,
+                run_count=info.run_count,
+                reference_lambda=info.reference_lambda_N,
+                alpha_deg=info.alpha_deg,
+                last_wall=now,
+            )
+            self._publish_unstable(False)
+        tracker = RunTracker(info=info, criterion=criterion, steps=steps, last_wall=now)
+        self.runs[info.run_id] = tracker
+        self.sweep.runs[info.run_id] = tracker
+        self.sweep.last_wall = now
+        self.get_logger().info(
+            f"{info.run_id}: λ = {info.lambda_N:g} N, α0 = {info.alpha_deg:g}°, "
+            f"t_compare = {info.compare_time_s:g} s"
+        )
+        held = self._pending.pop(info.run_id, None)
+        if held:
+            self._pending_count -= len(held)
+            for sample in held:
+                self._feed(tracker, sample)
+
+    # --- samples ------------------------------------------------------------
+
+    def _on_state(self, msg: JointState) -> None:
+        self.received += 1
+        run_id = str(msg.header.frame_id)
+        tracker = self.runs.get(run_id)
+        if tracker is None:
+            self._hold(run_id, msg)
+            return
+        self._feed(tracker, msg)
+
+    def _hold(self, run_id: str, msg: JointState) -> None:
+        queue = self._pending.setdefault(run_id, deque())
+        queue.append(msg)
+        self._pending_count += 1
+        if self._pending_count > PENDING_LIMIT:
+            oldest = next(iter(self._pending))
+            self._pending[oldest].popleft()
+            self._pending_count -= 1
+            self.dropped_pending += 1
+            if not self._pending[oldest]:
+                del self._pending[oldest]
+
+    def _feed(self, tracker: RunTracker, msg: JointState) -> None:
+        info = tracker.info
+        try:
+            alpha = messages.state_incidence(msg)
+            if info.station_count and alpha.size != info.station_count:
+                raise messages.MalformedMessageError(
+                    f"{topics.STATE} effort has {alpha.size} values: the run has "
+                    f"{info.station_count} stations"
+                )
+            stamp = messages.state_time(msg)
+            index = round(stamp / info.time_step_s)
+            if abs(stamp - index * info.time_step_s) > GRID_TOLERANCE * info.time_step_s:
+                raise messages.MalformedMessageError(
+                    f"{topics.STATE} stamp = {stamp!r} s: not on the Δt = "
+                    f"{info.time_step_s:g} s grid of {info.run_id}"
+                )
+        except InputError as err:
+            self._skip(topics.STATE, err)
+            return
+        if index < tracker.next_index:
+            self._skip(topics.STATE, InputError(f"{info.run_id} sample {index}: repeated or late"))
+            return
+        now = time.monotonic()
+        tracker.last_wall = now
+        if self.sweep is not None and info.run_id in self.sweep.runs:
+            self.sweep.last_wall = now
+        tracker.lost += index - tracker.next_index
+        tracker.next_index = index + 1
+        tracker.samples += 1
+        if tracker.verdict is not None:
+            return
+        # t = i·Δt, the product the stepper and the offline history use (no stamp round-off).
+        result = tracker.criterion.update(index * info.time_step_s, alpha)
+        if result is not None:
+            tracker.verdict = messages.RunVerdict.from_criterion(
+                info, result, tracker.samples, tracker.lost
+            )
+            self.get_logger().info(
+                f"{info.run_id}: λ = {info.lambda_N:g} N {tracker.verdict.state}, "
+                f"Δφ = {result.delta_phi:+.6e} rad ({tracker.samples} samples, "
+                f"{tracker.lost} lost)"
+            )
+            if not result.stable:
+                self._publish_unstable(True)
+            self.publish_status()
+
+    # --- staleness ------------------------------------------------------------
+
+    def _check_stale(self) -> None:
+        sweep = self.sweep
+        if sweep is None:
+            return
+        now = time.monotonic()
+        timeout = self.timeout
+        changed = False
+        for tracker in sweep.runs.values():
+            if tracker.verdict is None and now - tracker.last_wall > timeout:
+                tracker.verdict = messages.RunVerdict.stale(
+                    tracker.info, tracker.samples, tracker.lost
+                )
+                self.get_logger().error(
+                    f"{tracker.info.run_id}: STALE, no sample for {timeout:g} s "
+                    f"({tracker.samples} samples, t_compare not reached)"
+                )
+                changed = True
+        done = sum(t.verdict is not None for t in sweep.runs.values())
+        if not sweep.stale and done < sweep.run_count and now - sweep.last_wall > timeout:
+            sweep.stale = True
+            self.get_logger().error(
+                f"{sweep.sweep_id}: STALE, {done}/{sweep.run_count} runs in, nothing for "
+                f"{timeout:g} s"
+            )
+            changed = True
+        if changed:
+            self.publish_status()
+
+    # --- output ------------------------------------------------------------
+
+    def sweep_verdict(self) -> messages.SweepVerdict | None:
+        """The current sweep's verdict (runs in λ order), or None before any run."""
+        sweep = self.sweep
+        if sweep is None:
+            return None
+        trackers = sorted(
+            (t for t in sweep.runs.values() if t.verdict is not None),
+            key=lambda t: t.info.lambda_N,
+        )
+        judged = [
+            SweepRun(t.info.lambda_N, t.criterion.result)
+            for t in trackers
+            if t.criterion.result is not None
+        ]
+        lambda_div = interpolate_lambda_div(judged) if judged else None
+        reference = sweep.reference_lambda
+        margin = (
+            margin_percent(lambda_div, reference)
+            if lambda_div is not None and math.isfinite(reference) and reference > 0.0
+            else math.nan
+        )
+        any_stale = sweep.stale or any(
+            t.verdict is not None and t.verdict.state == topics.STATE_STALE for t in trackers
+        )
+        complete = len(trackers) >= sweep.run_count
+        state = (
+            topics.SWEEP_STALE if any_stale
+            else topics.SWEEP_COMPLETE if complete
+            else topics.SWEEP_RUNNING
+        )  # fmt: skip
+        return messages.SweepVerdict(
+            sweep_id=sweep.sweep_id,
+            lambda_div_N=lambda_div if lambda_div is not None else math.nan,
+            margin_percent=margin,
+            bracketed=lambda_div is not None,
+            reference_lambda_N=reference,
+            alpha_deg=sweep.alpha_deg,
+            runs_done=len(trackers),
+            run_count=sweep.run_count,
+            complete=complete,
+            state=state,
+            runs=tuple(t.verdict for t in trackers if t.verdict is not None),
+        )
+
+    def publish_status(self) -> None:
+        """Publish the sweep's DiagnosticArray (every finished run, then the sweep)."""
+        verdict = self.sweep_verdict()
+        if verdict is None:
+            return
+        self.last_status = verdict
+        vehicle = next(iter(self.sweep.runs.values())).info.vehicle if self.sweep.runs else ""
+        self.status_publisher.publish(
+            messages.status_to_message(verdict, vehicle, self.get_clock().now().to_msg())
+        )
+        if verdict.complete and verdict.state == topics.SWEEP_COMPLETE:
+            lost = sum(r.lost_samples for r in verdict.runs)
+            text = (
+                f"λ_div = {verdict.lambda_div_N:.6g} N, margin {verdict.margin_percent:+.2f} %"
+                if verdict.bracketed
+                else "not bracketed"
+            )
+            self.get_logger().info(
+                f"{verdict.sweep_id} complete: {text}; {sum(r.samples for r in verdict.runs)} "
+                f"samples, {lost} lost"
+            )
+
+    def _publish_unstable(self, value: bool) -> None:
+        self.unstable = value
+        self.unstable_publisher.publish(Bool(data=value))
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    return run_node(DivergenceMonitorNode, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,96 @@
+"""modal_basis_node: the vehicle's modal basis, latched on /launchdiv/structure/{frequencies,modes}.
+
+Parameters (docs/interfaces.md): ``config`` (vehicle YAML, read-only; empty = the sample vehicle),
+``mode_count`` (modes retained, the two rigid modes included; 2 … the structure's degrees of
+freedom). Changing ``mode_count`` recomputes and republishes the basis.
+
+The node computes nothing itself: core.modal.modal_basis solves, launchdiv_ros.messages converts.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Sequence
+from typing import Any
+
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.node import Node
+from std_msgs.msg import Float64MultiArray
+
+from launchdiv_ros import messages, topics
+from launchdiv_ros.core.errors import InputError
+from launchdiv_ros.core.vehicle import load_vehicle
+from launchdiv_ros.nodes._base import INTEGER, STRING, descriptor, run_node, vehicle_path
+
+NODE_NAME = "modal_basis_node"
+
+
+def solve_basis(structure: Any, count: int) -> Any:
+    """core.modal.modal_basis with ``count`` modes (rigid ones included)."""
+    from launchdiv_ros.core.modal import modal_basis
+
+    return modal_basis(structure, count=count)
+
+
+class ModalBasisNode(Node):
+    """Publishes frequencies (rad/s) and mode shapes, latched; recomputes on mode_count."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(NODE_NAME, **kwargs)
+        config = self.declare_parameter(
+            "config", "", descriptor("vehicle YAML file (empty: the sample vehicle)",
+                                     kind=STRING, read_only=True)
+        ).value
+        self.vehicle = load_vehicle(vehicle_path(config))
+        dof = int(self.vehicle.structure.degrees_of_freedom)
+        count = self.declare_parameter(
+            "mode_count",
+            int(self.vehicle.analysis.modes),
+            descriptor("modes retained, the two rigid modes included", kind=INTEGER,
+                       int_range=(2, dof)),
+        ).value
+        qos = topics.qos_profile(topics.MODES)
+        self.frequencies_publisher = self.create_publisher(
+            Float64MultiArray, topics.FREQUENCIES, topics.qos_profile(topics.FREQUENCIES)
+        )
+        self.modes_publisher = self.create_publisher(Float64MultiArray, topics.MODES, qos)
+        self.basis = solve_basis(self.vehicle.structure, count)
+        self._pending: Any = None
+        self.add_on_set_parameters_callback(self._validate)
+        self.add_post_set_parameters_callback(self._apply)
+        self.publish()
+
+    def publish(self) -> None:
+        """Publish the current basis: frequencies first, then the shapes (both latched)."""
+        self.frequencies_publisher.publish(messages.frequencies_to_message(self.basis.frequencies))
+        self.modes_publisher.publish(messages.modes_to_message(self.basis))
+        omega = self.basis.frequencies
+        self.get_logger().info(
+            f"published {len(omega)} modes, ω = "
+            + ", ".join(f"{w:.4g}" for w in omega)
+            + " rad/s"
+        )
+
+    def _validate(self, parameters: Sequence[Any]) -> SetParametersResult:
+        for parameter in parameters:
+            if parameter.name != "mode_count":
+                continue
+            try:
+                self._pending = solve_basis(self.vehicle.structure, int(parameter.value))
+            except InputError as err:
+                self._pending = None
+                return SetParametersResult(successful=False, reason=str(err))
+        return SetParametersResult(successful=True)
+
+    def _apply(self, parameters: Sequence[Any]) -> None:
+        if self._pending is not None:
+            self.basis, self._pending = self._pending, None
+            self.publish()
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    return run_node(ModalBasisNode, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

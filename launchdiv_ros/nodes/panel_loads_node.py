@@ -1,0 +1,122 @@
+"""panel_loads_node: the station load slopes of the vehicle, latched on /launchdiv/aero/loads.
+
+Parameters (docs/interfaces.md): ``config`` (vehicle YAML, read-only; empty = the sample vehicle),
+``mach`` (free-stream Mach number, 0 … 0.99), ``resolution`` (panel mesh resolution). Changing
+``mach`` or ``resolution`` re-solves the panel problem before the change is accepted: a value the
+solver refuses is refused with its reason and the previous loads stay published.
+
+The node computes nothing itself: core.aero.station_loads solves, launchdiv_ros.messages converts.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Sequence
+from typing import Any
+
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.node import Node
+from std_msgs.msg import Float64MultiArray
+
+from launchdiv_ros import messages, topics
+from launchdiv_ros.core.errors import InputError
+from launchdiv_ros.core.vehicle import load_vehicle
+from launchdiv_ros.nodes._base import DOUBLE, STRING, descriptor, run_node, vehicle_path
+
+NODE_NAME = "panel_loads_node"
+MACH_RANGE = (0.0, 0.99)
+DEFAULT_RESOLUTIONS = ("coarse", "default", "fine")
+
+
+def resolutions() -> tuple[str, ...]:
+    """Mesh resolutions the panel solver accepts (its own list when it publishes one)."""
+    from launchdiv_ros.core import aero
+
+    names = getattr(aero, "RESOLUTIONS", None)
+    if isinstance(names, dict):
+        return tuple(names)
+    return tuple(names) if names else DEFAULT_RESOLUTIONS
+
+
+def solve_loads(vehicle: Any, mach: float, resolution: str) -> Any:
+    """core.aero.station_loads at the given Mach number and mesh resolution."""
+    from launchdiv_ros.core.aero import station_loads
+
+    return station_loads(vehicle, mach=mach, resolution=resolution)
+
+
+class PanelLoadsNode(Node):
+    """Publishes the station load slopes, latched; re-solves when mach or resolution change."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(NODE_NAME, **kwargs)
+        config = self.declare_parameter(
+            "config", "", descriptor("vehicle YAML file (empty: the sample vehicle)",
+                                     kind=STRING, read_only=True)
+        ).value
+        self.vehicle = load_vehicle(vehicle_path(config))
+        self.resolution_choices = resolutions()
+        mach = self.declare_parameter(
+            "mach",
+            float(self.vehicle.flight.mach),
+            descriptor("free-stream Mach number (subsonic panel solver)", kind=DOUBLE,
+                       float_range=MACH_RANGE),
+        ).value
+        resolution = self.declare_parameter(
+            "resolution",
+            "default",
+            descriptor("panel mesh resolution", kind=STRING,
+                       constraints="one of " + ", ".join(self.resolution_choices)),
+        ).value
+        self._check_resolution(resolution)
+        self.publisher = self.create_publisher(
+            Float64MultiArray, topics.LOADS, topics.qos_profile(topics.LOADS)
+        )
+        self.loads = solve_loads(self.vehicle, mach, resolution)
+        self._pending: Any = None
+        self.add_on_set_parameters_callback(self._validate)
+        self.add_post_set_parameters_callback(self._apply)
+        self.publish()
+
+    def _check_resolution(self, resolution: str) -> None:
+        if resolution not in self.resolution_choices:
+            raise InputError(
+                f"resolution = {resolution!r}: must be one of {', '.join(self.resolution_choices)}"
+            )
+
+    def publish(self) -> None:
+        """Publish the current loads (latched)."""
+        self.publisher.publish(messages.loads_to_message(self.loads))
+        self.get_logger().info(
+            f"published {self.loads.stations_x.size} station load slopes at M = "
+            f"{self.loads.mach:g}: C_Nα = {self.loads.total_cn_alpha:.4f} /rad, "
+            f"x_cp = {self.loads.x_cp:.4f} m"
+        )
+
+    def _validate(self, parameters: Sequence[Any]) -> SetParametersResult:
+        # Solve here, before accepting: a Mach number the solver refuses is refused with its reason.
+        wanted = {p.name: p.value for p in parameters}
+        if not {"mach", "resolution"} & wanted.keys():
+            return SetParametersResult(successful=True)
+        mach = float(wanted.get("mach", self.get_parameter("mach").value))
+        resolution = str(wanted.get("resolution", self.get_parameter("resolution").value))
+        try:
+            self._check_resolution(resolution)
+            self._pending = solve_loads(self.vehicle, mach, resolution)
+        except InputError as err:
+            self._pending = None
+            return SetParametersResult(successful=False, reason=str(err))
+        return SetParametersResult(successful=True)
+
+    def _apply(self, parameters: Sequence[Any]) -> None:
+        if self._pending is not None:
+            self.loads, self._pending = self._pending, None
+            self.publish()
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    return run_node(PanelLoadsNode, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
