@@ -283,3 +283,145 @@ def test_unsymmetric_fin_roll_is_refused() -> None:
                         base="flat", fins=fins)
     with pytest.raises(UnsupportedError, match="roll_deg"):
         mesh_vehicle(geometry, COARSE)
+
+
+# ---------------------------------------------------------------------------- fins
+
+
+def finned(fins: Fins, base: str = "flat") -> Geometry:
+    sections = (Section(1.0, 0.16),) + ((Section(0.3, 0.0),) if base == "closed" else ())
+    return Geometry(nose=Nose("tangent_ogive", 0.5, 0.16), sections=sections, base=base,
+                    fins=fins)
+
+
+FIN_SETS = {
+    "four_plus": Fins(4, 0.2, 0.1, 0.1, 0.1, 1.25, 0.006),
+    "four_cross": Fins(4, 0.2, 0.1, 0.1, 0.1, 1.25, 0.006, roll_deg=45.0),
+    "three": Fins(3, 0.2, 0.1, 0.1, 0.1, 1.25, 0.006),
+    "six": Fins(6, 0.2, 0.1, 0.1, 0.1, 1.25, 0.006),
+    "pointed_tip": Fins(4, 0.2, 0.0, 0.1, 0.2, 1.25, 0.006),
+    "te_at_base": Fins(4, 0.2, 0.1, 0.1, 0.1, 1.3, 0.006),
+    "pair_sideways": Fins(2, 0.2, 0.1, 0.1, 0.1, 1.25, 0.006, roll_deg=90.0),
+}
+
+
+@pytest.mark.parametrize("name", sorted(FIN_SETS))
+def test_finned_bodies_are_closed_symmetric_and_shed_from_te_and_rim(name: str) -> None:
+    fins = FIN_SETS[name]
+    geometry = finned(fins)
+    resolution = Resolution(16, 16, 6, 3)
+    mesh = mesh_vehicle(geometry, resolution)
+    check_mesh(mesh)
+    assert_mirror(mesh)
+    assert set(np.unique(mesh.component)) == {BODY, BASE, *range(FIN, FIN + fins.count)}
+    edges = mesh.vertices[mesh.wake_edges]  # (W, 2, 3)
+    upper, lower = mesh.component[mesh.wake_upper], mesh.component[mesh.wake_lower]
+    rim = (upper == BODY) & (lower == BASE)
+    fin = (upper >= FIN) & (upper == lower)
+    assert np.all(rim | fin)
+    assert np.count_nonzero(fin) == fins.count * resolution.spanwise
+    # The base rim: x = L, r = R, and the whole ring.
+    np.testing.assert_allclose(edges[rim][..., 0], geometry.length, atol=1e-12)
+    np.testing.assert_allclose(np.hypot(edges[rim][..., 1], edges[rim][..., 2]), 0.08, atol=1e-12)
+    ring = np.linalg.norm(edges[rim][:, 1] - edges[rim][:, 0], axis=1).sum()
+    assert ring == pytest.approx(2 * math.pi * 0.08, rel=0.03)
+    # Fin trailing edges: on the TE line x = x_TE,root + η (sweep + c_t − c_r), zero thickness
+    # (on the fin mid-plane), the segments adding up to the TE line length.
+    angles = np.radians(fins.roll_deg + 360.0 * (upper[fin] - FIN) / fins.count)
+    e_s = np.stack([np.zeros_like(angles), np.sin(angles), np.cos(angles)], axis=1)
+    e_t = np.stack([np.zeros_like(angles), np.cos(angles), -np.sin(angles)], axis=1)
+    for end in (0, 1):
+        point = edges[fin][:, end]
+        np.testing.assert_allclose(np.einsum("ij,ij->i", point, e_t), 0.0, atol=1e-12)
+        rho = np.einsum("ij,ij->i", point, e_s)
+        eta = np.clip((rho - 0.08) / fins.span, 0.0, 1.0)
+        x_te = fins.trailing_edge_x + eta * (fins.sweep_length + fins.tip_chord - fins.root_chord)
+        np.testing.assert_allclose(point[:, 0], x_te, atol=1e-9)
+    te_length = math.hypot(fins.span, fins.sweep_length + fins.tip_chord - fins.root_chord)
+    segments = np.linalg.norm(edges[fin][:, 1] - edges[fin][:, 0], axis=1)
+    assert segments.sum() == pytest.approx(fins.count * te_length, rel=1e-3)
+
+
+def test_sample_vehicle_fins_point_where_roll_says(sample_geometry: Geometry,
+                                                   sample_mesh: PanelMesh) -> None:
+    fins = sample_geometry.fins
+    assert fins is not None and fins.roll_deg == 0.0
+    tip = 0.08 + fins.span
+    # roll 0: fin 0 points +z (top), fin 1 +y (starboard), fin 2 −z, fin 3 −y.
+    for k, direction in enumerate([(0, 0, 1), (0, 1, 0), (0, 0, -1), (0, -1, 0)]):
+        corners = sample_mesh.corners[sample_mesh.component == FIN + k].reshape(-1, 3)
+        e_s = np.array(direction, dtype=float)
+        e_t = np.array([0.0, e_s[2], -e_s[1]])
+        assert (corners @ e_s).max() == pytest.approx(tip, rel=1e-12)
+        assert (corners @ e_s).min() > 0.08 - fins.thickness
+        assert np.abs(corners @ e_t).max() == pytest.approx(fins.thickness / 2, rel=0.02)
+        assert np.all(corners[:, 0] >= fins.root_leading_edge_x - 1e-12)
+        assert np.all(corners[:, 0] <= fins.trailing_edge_x + fins.sweep_length + 1e-12)
+
+
+def test_fin_volume_and_wetted_area_converge_to_the_section_integrals() -> None:
+    from scipy.integrate import simpson
+
+    fins = FIN_SETS["four_plus"]
+    geometry = finned(fins)
+    # Independent dense quadrature of the stated shape: NACA 00xx closed-TE thickness of
+    # absolute max thickness t; the exposed fin is ruled from root to tip.
+    xi = np.linspace(0.0, 1.0, 400001)
+    poly = 0.2969 * np.sqrt(xi) - 0.1260 * xi - 0.3516 * xi**2 + 0.2843 * xi**3 - 0.1036 * xi**4
+    f = poly / poly.max()
+    section_ratio = float(simpson(f, x=xi))  # section area = t c · section_ratio
+    mean_chord = 0.5 * (fins.root_chord + fins.tip_chord)
+    fin_volume = fins.count * fins.thickness * section_ratio * mean_chord * fins.span
+    eta = np.linspace(0.0, 1.0, 201)
+    chord = fins.root_chord + eta * (fins.tip_chord - fins.root_chord)
+    x_eta = fins.sweep_length + xi[:, None] * (fins.tip_chord - fins.root_chord)
+    h_xi = np.gradient(0.5 * fins.thickness * f, xi)[:, None]
+    # The root sits on the body at ρ = √(r² − h²), so the span grows by r − √(r² − h²).
+    span = (fins.span + 0.08 - np.sqrt(0.08**2 - (0.5 * fins.thickness * f) ** 2))[:, None]
+    element = np.sqrt((h_xi * span) ** 2 + (h_xi * x_eta) ** 2 + (chord * span) ** 2)
+    side = simpson(simpson(element, x=eta, axis=1)[1:-1], x=xi[1:-1])
+    cap = fins.thickness * section_ratio * fins.tip_chord
+    fin_area = fins.count * (2.0 * side + cap)
+
+    volume_errors, area_errors = [], []
+    for n in (4, 8, 16):
+        mesh = mesh_vehicle(geometry, Resolution(2 * n, 4 * n, 2 * n, n))
+        body = mesh.component == BODY
+        stations = np.unique(np.round(mesh.corners[body][..., 0], 12))
+        radius = geometry.radius(stations)
+        radius[0] = 0.0
+        # The same body rings without the fins (the 4·n nodes fall on the same angles).
+        bare = mesh_body_of_revolution(stations, radius, "flat", 4 * n,
+                                       base_rings=max(1, 4 * n // 8))
+        volume_errors.append(abs((mesh.volume - bare.volume) / fin_volume - 1.0))
+        area_errors.append(abs(mesh.areas[mesh.component >= FIN].sum() / fin_area - 1.0))
+    # The residual volume error is the polygonal ring under the fin root, ∝ 1/n².
+    # Measured: volume 0.96 %, 0.20 %, 0.027 %; area 0.17 %, 0.055 %, 0.001 %.
+    assert volume_errors[-1] < 0.001 and volume_errors[2] < volume_errors[1] < volume_errors[0]
+    assert area_errors[-1] < 3e-4 and area_errors[2] < area_errors[1] < area_errors[0]
+
+
+def test_axial_nodes_cluster_at_tip_shoulders_fin_edges_and_base(sample_geometry: Geometry,
+                                                                 sample_mesh: PanelMesh) -> None:
+    body = sample_mesh.component == BODY
+    x = np.unique(np.round(sample_mesh.corners[body][..., 0], 12))
+    fins = sample_geometry.fins
+    assert fins is not None
+    targets = [0.0, *sample_geometry.shoulders, fins.root_leading_edge_x, fins.trailing_edge_x,
+               sample_geometry.length]
+    steps = np.diff(x)
+    for target in targets:
+        i = int(np.argmin(np.abs(x - target)))
+        assert abs(x[i] - target) < 1e-12
+        around = steps[max(i - 1, 0):i + 1]
+        assert around.min() < 0.25 * steps.max()
+    # Under the fin root the stations are the fin's cosine chordwise nodes.
+    root = x[(x >= fins.root_leading_edge_x - 1e-12) & (x <= fins.trailing_edge_x + 1e-12)]
+    expected = fins.root_leading_edge_x + fins.root_chord * cosine_nodes(COARSE.chordwise)
+    np.testing.assert_allclose(root, expected, atol=1e-12)
+
+
+def test_fins_too_thick_for_the_ring_raise_mesh_error() -> None:
+    fins = Fins(8, 0.2, 0.1, 0.1, 0.1, 1.25, 0.07)  # roots 2·26° wide, 45° apart
+    with pytest.raises(MeshError, match="circumferential"):
+        mesh_vehicle(finned(fins), Resolution(8, 8, 4, 2))
