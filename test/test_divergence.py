@@ -20,6 +20,7 @@ from launchdiv_ros.core.divergence import (
     suggest_range,
 )
 from launchdiv_ros.core.errors import InputError
+from launchdiv_ros.core.pipeline import run_divergence, run_response
 from launchdiv_ros.core.response import simulate_gust
 
 ALPHA0 = math.radians(5.0)
@@ -286,3 +287,96 @@ def test_lambda_range_is_inclusive_of_stop():
     assert parse_lambda_range("6000:12000:500") == [6000.0 + 500.0 * i for i in range(13)]
     assert parse_lambda_range("0.1:0.3:0.1") == pytest.approx([0.1, 0.2, 0.3], rel=1e-12)
     assert parse_lambda_list("8000, 8500,9000") == [8000.0, 8500.0, 9000.0]
+
+
+# --- the sample vehicle through the real factories (issue 3: TMM modes, issue 4: panel loads) --
+
+
+@pytest.fixture(scope="module")
+def sample():
+    """The sample vehicle, its panel loads and TMM modes, computed once for this module."""
+    from launchdiv_ros.cli.common import SAMPLE_VEHICLE, load_config
+
+    missing = []
+    try:
+        from launchdiv_ros.core.modal import modal_basis  # noqa: F401
+    except ImportError as err:
+        missing.append(f"launchdiv_ros.core.modal.modal_basis (issue 3): {err}")
+    try:
+        from launchdiv_ros.core.aero import station_loads  # noqa: F401
+    except ImportError as err:
+        missing.append(f"launchdiv_ros.core.aero.station_loads (issue 4): {err}")
+    if missing:
+        pytest.skip("WAITS ON " + "; ".join(missing))
+    from launchdiv_ros.core.pipeline import prepare
+
+    vehicle = load_config(str(SAMPLE_VEHICLE))
+    return vehicle, prepare(vehicle)
+
+
+def test_sample_basis_and_loads_meet_the_contract(sample):
+    vehicle, prepared = sample
+    basis, station_loads = prepared.basis, prepared.loads
+    assert basis.frequencies.size == vehicle.analysis.modes
+    np.testing.assert_array_equal(basis.frequencies[:2], 0.0)
+    assert np.all(np.diff(basis.frequencies[2:]) > 0) and basis.frequencies[2] > 0
+    np.testing.assert_allclose(basis.slope[0], 0.0, atol=1e-12)  # index 0: translation
+    np.testing.assert_allclose(station_loads.stations_x, vehicle.structure.x, rtol=1e-12)
+    s = vehicle.structure
+    generalised = np.sum(s.mass * basis.deflection**2 + s.rotary_inertia * basis.slope**2, axis=1)
+    np.testing.assert_allclose(generalised, 1.0, rtol=1e-9)
+
+
+def test_sample_default_sweep_brackets_lambda_div(sample):
+    vehicle, prepared = sample
+    report = run_divergence(vehicle, prepared=prepared)
+    sweep = report.sweep
+    assert sweep.bracketed, [(r.lambda_N, r.delta_phi) for r in sweep.runs]
+    values = vehicle.analysis.lambda_values
+    assert values[0] < sweep.lambda_div < values[-1]
+    assert sweep.margin_percent == pytest.approx(
+        100 * (sweep.lambda_div - vehicle.flight.reference_lambda)
+        / vehicle.flight.reference_lambda, rel=1e-12
+    )
+    # The Δφ at λ_div, simulated directly, is small against its neighbours (linear interpolation).
+    response = run_response(vehicle, sweep.lambda_div, prepared=prepared)
+    at_div = slope_criterion(response.time, response.local_incidence, response.alpha0_rad,
+                             vehicle.analysis.compare_time).delta_phi
+    neighbours = min(abs(r.delta_phi) for r in sweep.runs)
+    assert abs(at_div) <= max(neighbours, 1e-12) * 1.01 + 0.05 * abs(
+        sweep.runs[0].delta_phi - sweep.runs[-1].delta_phi
+    )
+    # The α study: the verdicts and λ_div do not depend on α0.
+    study = report.alpha_study
+    assert study is not None and study.verdicts_agree
+    assert study.normalised_spread < 1e-12
+    assert study.lambda_div_spread < 1e-9 * sweep.lambda_div
+    # The exact boundary is reported with its kind, or with the reason there is none.
+    boundary = report.boundary
+    assert (boundary.lambda_N is None) == (boundary.kind is None)
+    assert boundary.reason
+
+
+def test_tmm_basis_and_hermite_basis_give_the_same_sweep():
+    """The issue 3 TMM basis of the sample structure against this file's Hermite-element basis:
+    the sweep is basis-independent (mode signs do not matter) to round-off."""
+    try:
+        from launchdiv_ros.core.modal import modal_basis
+    except ImportError as err:
+        pytest.skip(f"WAITS ON launchdiv_ros.core.modal.modal_basis (issue 3): {err}")
+    from aeroelastic_cases import stand_in_prepared
+
+    from launchdiv_ros.cli.common import SAMPLE_VEHICLE, load_config
+    from launchdiv_ros.core.pipeline import Prepared
+
+    vehicle = load_config(str(SAMPLE_VEHICLE))
+    hermite = stand_in_prepared(vehicle)
+    tmm = Prepared(hermite.loads, modal_basis(vehicle.structure, count=vehicle.analysis.modes))
+    values = np.arange(20000.0, 50001.0, 5000.0)
+    one = run_divergence(vehicle, values, prepared=hermite, with_alpha_study=False)
+    two = run_divergence(vehicle, values, prepared=tmm, with_alpha_study=False)
+    assert one.sweep.bracketed
+    assert two.sweep.lambda_div == pytest.approx(one.sweep.lambda_div, rel=1e-9)
+    assert two.boundary.lambda_N == pytest.approx(one.boundary.lambda_N, rel=1e-9)
+    for a, b in zip(one.sweep.runs, two.sweep.runs, strict=True):
+        assert b.delta_phi == pytest.approx(a.delta_phi, rel=1e-9, abs=1e-14)
