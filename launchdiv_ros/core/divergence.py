@@ -239,7 +239,8 @@ def suggest_range(runs: Sequence[SweepRun]) -> tuple[float, float] | None:
     """A λ range (N) likely to bracket the sign change of a sweep that did not bracket one.
 
     All stable: Δφ is extrapolated linearly through the two largest λ to its zero (when it rises
-    with λ), else the range doubles upward. All unstable: the same through the two smallest λ
+    with λ), else the range goes up to four times the largest λ (Δφ(λ) need not be monotone:
+    it often falls before it rises). All unstable: the same through the two smallest λ
     downward, else down to a tenth. The range is a suggestion to rerun, never a λ_div.
     """
     points = _as_points(runs)
@@ -247,7 +248,7 @@ def suggest_range(runs: Sequence[SweepRun]) -> tuple[float, float] | None:
         return None
     if all(stable for _, _, stable in points):
         top = points[-1][0]
-        guess = 2.0 * top
+        guess = 4.0 * top / 1.2
         if len(points) >= 2:
             (l0, d0, _), (l1, d1, _) = points[-2], points[-1]
             if d1 != d0 and (d1 - d0) * (l1 - l0) * math.copysign(1.0, -d1) > 0.0:
