@@ -1,0 +1,273 @@
+"""Helpers of the test_bag_* tests: isolated DDS domains, subprocess nodes, synthetic runs.
+
+Every ROS test gets its own DDS domain (ROS_DOMAIN_ID in 161..230, derived from the pid and a
+counter) with discovery limited to localhost, set in this process's rclpy context and in the
+environment of every subprocess it starts.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import os
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from launchdiv_ros import messages, rosenv, topics
+from launchdiv_ros.bag import BagWriter, QosProfile
+from launchdiv_ros.core.divergence import (
+    SweepRun,
+    interpolate_lambda_div,
+    margin_percent,
+    slope_criterion,
+)
+
+DOMAIN_FIRST = 161
+DOMAIN_COUNT = 70  # 161..230
+_counter = itertools.count()
+
+
+def unique_domain() -> int:
+    """A DDS domain id in 161..230, different for each call in this process."""
+    return DOMAIN_FIRST + (os.getpid() * 13 + next(_counter)) % DOMAIN_COUNT
+
+
+def domain_env(domain: int) -> dict[str, str]:
+    """Environment for a subprocess on ``domain`` (localhost discovery only)."""
+    rosenv.prepare()
+    env = dict(os.environ)
+    env["ROS_DOMAIN_ID"] = str(domain)
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    env["PYTHONUNBUFFERED"] = "1"
+    return env
+
+
+def wait_for(predicate: Callable[[], bool], timeout: float, step: float = 0.02) -> bool:
+    """Poll ``predicate`` until true or ``timeout`` s passed; its last value."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if predicate():
+            return True
+        time.sleep(step)
+    return predicate()
+
+
+@dataclass
+class RosSession:
+    """An rclpy context on a private domain, one node and an executor spun in a thread."""
+
+    domain: int
+    env: dict[str, str]
+    context: Any
+    node: Any
+    executor: Any
+    _thread: threading.Thread | None = None
+
+    def spin_in_background(self) -> None:
+        def spin() -> None:
+            while self.context.ok():
+                try:
+                    self.executor.spin_once(timeout_sec=0.02)
+                except Exception:  # context shut down under us at the end of the test
+                    return
+
+        self._thread = threading.Thread(target=spin, daemon=True)
+        self._thread.start()
+
+
+@contextmanager
+def ros_session(name: str = "bag_test") -> Iterator[RosSession]:
+    """An isolated rclpy context (own DDS domain) with one node, torn down at exit."""
+    domain = unique_domain()
+    env = domain_env(domain)
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+
+    context = Context()
+    rclpy.init(context=context, domain_id=domain)
+    node = rclpy.create_node(name, context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    session = RosSession(domain, env, context, node, executor)
+    try:
+        yield session
+    finally:
+        executor.shutdown(timeout_sec=1.0)
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+        if session._thread is not None:
+            session._thread.join(timeout=2.0)
+
+
+@dataclass
+class Process:
+    """A subprocess whose stderr lines are collected in the background."""
+
+    popen: subprocess.Popen[str]
+    lines: list[str] = field(default_factory=list)
+
+    def saw(self, text: str) -> bool:
+        return any(text in line for line in list(self.lines))
+
+    def output(self) -> str:
+        return "".join(self.lines)
+
+
+def start(command: Sequence[str], env: dict[str, str], cwd: str | None = None) -> Process:
+    """Start ``command`` with stderr merged into stdout, collected line by line."""
+    popen = subprocess.Popen(
+        list(command),
+        env=env,
+        cwd=cwd,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    process = Process(popen)
+
+    def pump() -> None:
+        assert popen.stdout is not None
+        for line in popen.stdout:
+            process.lines.append(line)
+
+    threading.Thread(target=pump, daemon=True).start()
+    return process
+
+
+def recorder_command(out_dir: Path, *params: str) -> list[str]:
+    """The recorder node as a subprocess writing to ``out_dir``."""
+    command = [sys.executable, "-m", "launchdiv_ros.nodes.recorder_node", "--ros-args",
+               "-p", f"out_dir:={out_dir}"]  # fmt: skip
+    for param in params:
+        command += ["-p", param]
+    return command
+
+
+def launchdiv_command(*args: str) -> list[str]:
+    """The launchdiv CLI as a subprocess."""
+    return [sys.executable, "-m", "launchdiv_ros.cli", *args]
+
+
+# --- a synthetic sweep built with the core functions --------------------------------------------
+
+
+@dataclass(frozen=True)
+class SyntheticSweep:
+    """A sweep whose local incidence is linear in time: α_j(t) = α0 + s_j·k·(λ − λ0)·t.
+
+    The nose and tail slopes s_nose, s_tail average to 1, so Δφ(λ) = k·(λ − λ0)·t_c exactly
+    (linear interpolation is exact on a linear history) and λ_div = λ0 exactly.
+    """
+
+    lambdas: tuple[float, ...] = (7000.0, 8000.0, 9000.0, 10000.0)
+    lambda0: float = 8600.0
+    k: float = 3.0e-4  # rad/(N·s)
+    alpha_deg: float = 5.0
+    time_step_s: float = 0.001
+    end_time_s: float = 0.018
+    compare_time_s: float = 0.0155  # between samples: exercises the interpolation
+    stations: int = 5
+    reference_lambda: float = 8000.0
+    sweep_id: str = "sweep-test"
+
+    def slopes(self) -> np.ndarray:
+        # nose 0.5, tail 1.5: they average to 1
+        return np.linspace(0.5, 1.5, self.stations)
+
+    def history(self, lam: float) -> tuple[np.ndarray, np.ndarray]:
+        t = np.arange(0, round(self.end_time_s / self.time_step_s) + 1) * self.time_step_s
+        alpha0 = math.radians(self.alpha_deg)
+        alpha = alpha0 + np.outer(t, self.slopes()) * self.k * (lam - self.lambda0)
+        return t, alpha
+
+    def expected_delta_phi(self, lam: float) -> float:
+        return self.k * (lam - self.lambda0) * self.compare_time_s
+
+
+def write_synthetic_sweep(
+    out_dir: Path,
+    sweep: SyntheticSweep,
+    *,
+    tamper: Callable[[messages.SweepVerdict], messages.SweepVerdict] | None = None,
+    drop_after_s: dict[str, float] | None = None,
+) -> Path:
+    """Record the sweep as the graph would: RUN_INFO, STATE per step, STATUS after each run.
+
+    The verdicts are the core's (slope_criterion on the history, interpolate_lambda_div);
+    ``tamper`` may rewrite the final SweepVerdict before it is written; ``drop_after_s`` cuts a
+    run's samples after a time (s) and marks it stale, as a monitor that timed out would.
+    """
+    from rclpy.serialization import serialize_message
+
+    writer = BagWriter(out_dir, flush_period_s=0.2)
+    latched = QosProfile(depth=1, durability="transient_local")
+    writer.add_topic(topics.LOADS, topics.FLOAT64_MULTI_ARRAY, [latched])
+    for topic in (topics.RUN_INFO, topics.STATE, topics.STATUS):
+        spec = topics.TOPIC_QOS[topic]
+        writer.add_topic(topic, topics.TOPIC_TYPES[topic],
+                         [QosProfile(depth=spec.depth, durability=spec.durability)])  # fmt: skip
+    from std_msgs.msg import Float64MultiArray
+
+    clock = [1_700_000_000 * 10**9]
+
+    def put(topic: str, msg: Any) -> None:
+        clock[0] += 1_000_000  # 1 ms apart
+        writer.write(topic, serialize_message(msg), clock[0])
+
+    put(topics.LOADS, Float64MultiArray(data=[1.0, 2.0, 3.0]))
+    names = topics.station_names(sweep.stations)
+    verdicts: list[messages.RunVerdict] = []
+    runs: list[SweepRun] = []
+    for index, lam in enumerate(sweep.lambdas):
+        info = messages.RunInfo(
+            run_id=f"run-{index:02d}", lambda_N=lam, alpha_deg=sweep.alpha_deg,
+            time_step_s=sweep.time_step_s, end_time_s=sweep.end_time_s,
+            compare_time_s=sweep.compare_time_s, sweep_id=sweep.sweep_id, run_index=index,
+            run_count=len(sweep.lambdas), reference_lambda_N=sweep.reference_lambda,
+            station_count=sweep.stations,
+        )  # fmt: skip
+        put(topics.RUN_INFO, messages.run_info_to_message(info))
+        t, alpha = sweep.history(lam)
+        cut = (drop_after_s or {}).get(info.run_id)
+        zeros = np.zeros(sweep.stations)
+        seen: list[float] = []  # the times a monitor sees: the stamps (ns resolution)
+        for ti, row in zip(t, alpha, strict=True):
+            if cut is not None and ti > cut:
+                break
+            msg = messages.state_to_message(info.run_id, ti, zeros, zeros, row, names)
+            seen.append(messages.state_time(msg))
+            put(topics.STATE, msg)
+        if cut is not None:
+            verdicts.append(messages.RunVerdict.stale(info, len(seen), 0))
+        else:
+            criterion = slope_criterion(np.array(seen), alpha, info.alpha0_rad, info.compare_time_s)
+            verdicts.append(messages.RunVerdict.from_criterion(info, criterion, t.size, 0))
+            runs.append(SweepRun(lam, criterion))
+        lambda_div = interpolate_lambda_div(runs)
+        done = index + 1 == len(sweep.lambdas)
+        verdict = messages.SweepVerdict(
+            sweep_id=sweep.sweep_id,
+            lambda_div_N=lambda_div if lambda_div is not None else math.nan,
+            margin_percent=(margin_percent(lambda_div, sweep.reference_lambda)
+                            if lambda_div is not None else math.nan),
+            bracketed=lambda_div is not None, reference_lambda_N=sweep.reference_lambda,
+            alpha_deg=sweep.alpha_deg, runs_done=index + 1, run_count=len(sweep.lambdas),
+            complete=done, state=topics.SWEEP_COMPLETE if done else topics.SWEEP_RUNNING,
+            runs=tuple(verdicts),
+        )  # fmt: skip
+        if done and tamper is not None:
+            verdict = tamper(verdict)
+        put(topics.STATUS, messages.status_to_message(verdict))
+    writer.close()
+    return out_dir
