@@ -63,7 +63,8 @@ class ModalOperators:
 
     Attributes:
         frequencies: ω_k, rad/s (K,).
-        load_shape: G_kj = C_Nα,j y_jk − d_ref C_mα,j ψ_jk, so Q = λ G α (K, N), m per rad.
+        load_shape: G_kj = C_Nα,j y_jk − d_ref C_mα,j ψ_jk (K, N), so Q = λ G α: the modal load
+            per newton of λ and per rad of local incidence (mode shapes per unit q).
         stiffness: A = G ψᵀ, the aerodynamic stiffness per unit λ (K, K): Q = λ(b α0 − A q).
         gust: b = G·1, the gust forcing per unit λ and per rad of α0 (K,).
     """
