@@ -425,3 +425,15 @@ def test_fins_too_thick_for_the_ring_raise_mesh_error() -> None:
     fins = Fins(8, 0.2, 0.1, 0.1, 0.1, 1.25, 0.07)  # roots 2·26° wide, 45° apart
     with pytest.raises(MeshError, match="circumferential"):
         mesh_vehicle(finned(fins), Resolution(8, 8, 4, 2))
+
+
+def test_plot_mesh_writes_a_png(tmp_path: Path, sample_mesh: PanelMesh) -> None:
+    from launchdiv_ros.plots.mesh import plot_mesh
+
+    by_component = plot_mesh(sample_mesh, None, tmp_path / "mesh.png")
+    by_value = plot_mesh(sample_mesh, sample_mesh.normals[:, 2], tmp_path / "cp.png",
+                         value_label="n_z")
+    for path in (by_component, by_value):
+        assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and path.stat().st_size > 20000
+    with pytest.raises(ValueError, match="panels"):
+        plot_mesh(sample_mesh, np.zeros(3), tmp_path / "bad.png")
