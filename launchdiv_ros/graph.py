@@ -1,0 +1,265 @@
+"""Bringing the launchdiv graph up: the four computing nodes and the recorder.
+
+Two ways, one parameter set (:func:`graph_parameters`, the same node names and keys as
+config/params.yaml):
+
+- :class:`ProcessGraph` (the default, as a launch file would): each node its own process,
+  ``python -m launchdiv_ros.nodes.<node>`` with a generated ``--params-file``, its output in a log
+  file. :meth:`ProcessGraph.dead` names a node that exited and its exit code.
+- :class:`InProcessGraph` (``--single-process``): every node in this process, spun by one
+  MultiThreadedExecutor on a background thread.
+
+Both need the ROS environment (:func:`launchdiv_ros.rosenv.prepare`) and pass it to children.
+"""
+
+from __future__ import annotations
+
+import inspect
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from launchdiv_ros import rosenv
+
+# (node name as in params.yaml, module under launchdiv_ros.nodes, class name)
+COMPUTE_NODES: tuple[tuple[str, str, str], ...] = (
+    ("panel_loads_node", "panel_loads_node", "PanelLoadsNode"),
+    ("modal_basis_node", "modal_basis_node", "ModalBasisNode"),
+    ("structural_response_node", "structural_response_node", "StructuralResponseNode"),
+    ("divergence_monitor_node", "divergence_monitor_node", "DivergenceMonitorNode"),
+)
+RECORDER = ("recorder", "recorder_node", "RecorderNode")
+RECORDER_OUT_PARAMETER = "out_dir"
+STOP_TIMEOUT_S = 10.0
+
+
+@dataclass(frozen=True)
+class NodeExit:
+    """A node that is no longer running: its name and exit code (negative: killed by a signal)."""
+
+    name: str
+    code: int
+
+    def describe(self) -> str:
+        if self.code < 0:
+            try:
+                how = f"killed by {signal.Signals(-self.code).name}"
+            except ValueError:
+                how = f"killed by signal {-self.code}"
+            return f"node {self.name} died ({how}, exit code {self.code})"
+        return f"node {self.name} exited with code {self.code}"
+
+
+def graph_parameters(
+    config: str,
+    out_dir: str | None,
+    *,
+    lambda_values: Sequence[float] | None = None,
+    alpha_deg: float | None = None,
+    real_time_factor: float = 0.0,
+    resolution: str | None = None,
+    stale_timeout: float | None = None,
+) -> dict[str, dict[str, Any]]:
+    """Parameters of every node of a run, keyed by node name (None values are left out).
+
+    The response node autostarts once the monitor (and the recorder, when recording) are
+    matched on its topics, so neither misses a sample.
+    """
+    readers = 1 if out_dir is None else 2
+    parameters: dict[str, dict[str, Any]] = {
+        "panel_loads_node": {"config": config, "resolution": resolution},
+        "modal_basis_node": {"config": config},
+        "structural_response_node": {
+            "config": config,
+            "lambda_values": None if lambda_values is None else [float(v) for v in lambda_values],
+            "alpha_deg": None if alpha_deg is None else float(alpha_deg),
+            "real_time_factor": float(real_time_factor),
+            "autostart": True,
+            "wait_for_subscribers": readers,
+        },
+        "divergence_monitor_node": {"stale_timeout": stale_timeout},
+    }
+    if out_dir is not None:
+        parameters[RECORDER[0]] = {RECORDER_OUT_PARAMETER: str(out_dir)}
+    return {
+        node: {k: v for k, v in values.items() if v is not None}
+        for node, values in parameters.items()
+    }
+
+
+def params_file_document(parameters: dict[str, dict[str, Any]]) -> dict[str, Any]:
+    """The ``--params-file`` YAML document of :func:`graph_parameters`."""
+    return {node: {"ros__parameters": values} for node, values in parameters.items()}
+
+
+def _nodes(parameters: dict[str, dict[str, Any]]) -> list[tuple[str, str, str]]:
+    return [spec for spec in (*COMPUTE_NODES, RECORDER) if spec[0] in parameters]
+
+
+class ProcessGraph:
+    """Each node its own process; output to ``<log_dir>/<node>.log``."""
+
+    def __init__(self, parameters: dict[str, dict[str, Any]], env: dict[str, str] | None = None,
+                 log_dir: str | None = None) -> None:
+        rosenv.prepare()
+        self.parameters = parameters
+        self.env = dict(os.environ if env is None else env)
+        self.log_dir = Path(log_dir or tempfile.mkdtemp(prefix="launchdiv_run_"))
+        self.log_dir.mkdir(parents=True, exist_ok=True)
+        self.processes: dict[str, subprocess.Popen] = {}
+        self._logs: list[Any] = []
+        self.stopping = False
+
+    def start(self) -> None:
+        params_file = self.log_dir / "params.yaml"
+        params_file.write_text(yaml.safe_dump(params_file_document(self.parameters)))
+        # The recorder first: it must see the latched topics' publishers come up.
+        order = sorted(_nodes(self.parameters), key=lambda spec: spec[0] != RECORDER[0])
+        for name, module, _ in order:
+            log = open(self.log_dir / f"{name}.log", "w")  # noqa: SIM115 (kept open for the child)
+            self._logs.append(log)
+            self.processes[name] = subprocess.Popen(
+                [sys.executable, "-m", f"launchdiv_ros.nodes.{module}", "--ros-args",
+                 "--params-file", str(params_file)],
+                env=self.env, stdout=log, stderr=subprocess.STDOUT,
+            )  # fmt: skip
+
+    def dead(self) -> list[NodeExit]:
+        """Nodes that have exited (any code) while the graph was meant to run."""
+        return [
+            NodeExit(name, code)
+            for name, process in self.processes.items()
+            if (code := process.poll()) is not None
+        ]
+
+    def log_tail(self, name: str, lines: int = 15) -> str:
+        path = self.log_dir / f"{name}.log"
+        if not path.exists():
+            return ""
+        return "\n".join(path.read_text(errors="replace").splitlines()[-lines:])
+
+    def stop(self, timeout: float = STOP_TIMEOUT_S) -> dict[str, int]:
+        """SIGINT the computing nodes, then the recorder (so it records their last messages and
+        finishes the bag); escalate to SIGTERM / SIGKILL past ``timeout``. Exit codes by name."""
+        self.stopping = True
+        compute = [n for n in self.processes if n != RECORDER[0]]
+        for group in (compute, [n for n in self.processes if n == RECORDER[0]]):
+            self._stop_group(group, timeout)
+        for log in self._logs:
+            log.close()
+        return {name: p.returncode for name, p in self.processes.items()}
+
+    def _stop_group(self, names: list[str], timeout: float) -> None:
+        running = [self.processes[n] for n in names if self.processes[n].poll() is None]
+        for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
+            for process in running:
+                if process.poll() is None:
+                    process.send_signal(sig)
+            deadline = time.monotonic() + timeout
+            while time.monotonic() < deadline and any(p.poll() is None for p in running):
+                time.sleep(0.02)
+            running = [p for p in running if p.poll() is None]
+            if not running:
+                return
+
+
+class InProcessGraph:
+    """Every node in this process, one MultiThreadedExecutor on a background thread.
+
+    A node whose class cannot take ``parameter_overrides`` (the recorder, if so) runs as a child
+    process instead, through a :class:`ProcessGraph` of its own.
+    """
+
+    def __init__(self, parameters: dict[str, dict[str, Any]], context: Any,
+                 env: dict[str, str] | None = None, log_dir: str | None = None) -> None:
+        self.parameters = parameters
+        self.context = context
+        self.nodes: dict[str, Any] = {}
+        self.children: ProcessGraph | None = None
+        self._env, self._log_dir = env, log_dir
+        self._thread: threading.Thread | None = None
+        self._executor: Any = None
+        self._error: BaseException | None = None
+        self.stopping = False
+
+    def start(self) -> None:
+        import importlib
+
+        from rclpy.executors import MultiThreadedExecutor
+        from rclpy.parameter import Parameter
+
+        child_parameters: dict[str, dict[str, Any]] = {}
+        self._executor = MultiThreadedExecutor(num_threads=4, context=self.context)
+        for name, module, class_name in _nodes(self.parameters):
+            cls = getattr(importlib.import_module(f"launchdiv_ros.nodes.{module}"), class_name)
+            accepts = inspect.signature(cls.__init__).parameters
+            if not any(p.kind is p.VAR_KEYWORD for p in accepts.values()):
+                child_parameters[name] = self.parameters[name]
+                continue
+            overrides = [Parameter(k, value=v) for k, v in self.parameters[name].items()]
+            node = cls(context=self.context, parameter_overrides=overrides)
+            self.nodes[name] = node
+            self._executor.add_node(node)
+        if child_parameters:
+            self.children = ProcessGraph(child_parameters, self._env, self._log_dir)
+            self.children.start()
+        self._thread = threading.Thread(target=self._spin, name="launchdiv-graph", daemon=True)
+        self._thread.start()
+
+    def add_node(self, node: Any) -> None:
+        """Spin another node (the CLI's supervisor) on the graph's executor."""
+        self._executor.add_node(node)
+
+    def _spin(self) -> None:
+        try:
+            self._executor.spin()
+        except BaseException as err:  # reported by dead()
+            if not self.stopping:
+                self._error = err
+
+    def dead(self) -> list[NodeExit]:
+        out = list(self.children.dead()) if self.children is not None else []
+        if self._thread is not None and not self._thread.is_alive() and not self.stopping:
+            out.append(NodeExit("executor", 1))
+        return out
+
+    def log_tail(self, name: str, lines: int = 15) -> str:
+        if self.children is not None and name in self.children.processes:
+            return self.children.log_tail(name, lines)
+        return repr(self._error) if self._error else ""
+
+    def stop(self, timeout: float = STOP_TIMEOUT_S) -> dict[str, int]:
+        self.stopping = True
+        codes: dict[str, int] = {}
+        for name, node in self.nodes.items():
+            if name == RECORDER[0]:
+                continue
+            close = getattr(node, "close", None)
+            if close is not None:
+                close()
+        if self.children is not None:
+            codes.update(self.children.stop(timeout))
+        recorder = self.nodes.get(RECORDER[0])
+        if recorder is not None:
+            for method in ("finish", "close"):
+                if hasattr(recorder, method):
+                    getattr(recorder, method)()
+                    break
+        if self._executor is not None:
+            self._executor.shutdown(timeout_sec=timeout)
+        for name, node in self.nodes.items():
+            node.destroy_node()
+            codes[name] = 0
+        if self._thread is not None:
+            self._thread.join(timeout=timeout)
+        return codes
