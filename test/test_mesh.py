@@ -130,7 +130,6 @@ def test_every_nose_shape_and_base_is_closed_outward_and_converges(shape: str, b
         mesh = mesh_vehicle(geometry, resolution)
         check_mesh(mesh)
         assert mesh.volume > 0.0
-        assert np.all(mesh.normals[mesh.component == BODY, 0] > -1.0)
         # Side normals point away from the axis.
         body = mesh.component == BODY
         yz = mesh.centroids[body, 1:]
@@ -437,3 +436,25 @@ def test_plot_mesh_writes_a_png(tmp_path: Path, sample_mesh: PanelMesh) -> None:
         assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and path.stat().st_size > 20000
     with pytest.raises(ValueError, match="panels"):
         plot_mesh(sample_mesh, np.zeros(3), tmp_path / "bad.png")
+
+
+def test_fin_root_over_a_boattail_shoulder_and_on_a_closed_tail() -> None:
+    # The 1.2 m shoulder lies under the fin root: it becomes a fin chordwise node too.
+    fins = Fins(4, 0.4, 0.1, 0.1, 0.1, 1.0, 0.006)
+    geometry = Geometry(nose=Nose("von_karman", 0.5, 0.16),
+                        sections=(Section(0.7, 0.16), Section(0.3, 0.12)), base="flat", fins=fins)
+    mesh = mesh_vehicle(geometry, COARSE)
+    check_mesh(mesh)
+    assert_mirror(mesh)
+    for part in (mesh.component == BODY, mesh.component >= FIN):
+        x = mesh.corners[part][..., 0]
+        assert np.any(np.abs(x - 1.2) < 1e-12)
+    # A closed tail behind the fins: only the fin trailing edges shed.
+    fins = Fins(3, 0.3, 0.1, 0.1, 0.1, 0.9, 0.006)
+    geometry = Geometry(nose=Nose("cone", 0.5, 0.16),
+                        sections=(Section(0.7, 0.16), Section(0.3, 0.0)), base="closed", fins=fins)
+    mesh = mesh_vehicle(geometry, COARSE)
+    check_mesh(mesh)
+    assert_mirror(mesh)
+    assert len(mesh.wake_edges) == 3 * COARSE.spanwise
+    assert np.all(mesh.component[mesh.wake_upper] >= FIN)

@@ -88,8 +88,8 @@ class Resolution:
 
     @classmethod
     def preset(cls, name: str) -> Resolution:
-        """``coarse`` (≈ 470 panels on the sample vehicle, for unit tests), ``default``
-        (≈ 2,300) or ``fine`` (≈ 6,900); any other name raises :class:`InputError`."""
+        """``coarse`` (480 panels on the sample vehicle, for unit tests), ``default`` (2,400)
+        or ``fine`` (7,120); any other name raises :class:`InputError`."""
         presets = {
             "coarse": cls(axial=16, circumferential=12, chordwise=6, spanwise=3),
             "default": cls(axial=48, circumferential=24, chordwise=12, spanwise=8),
@@ -690,8 +690,11 @@ def _axial_stations(geometry: Geometry, resolution: Resolution, layout: _FinLayo
         breaks = {b for b in breaks if not fin_span[0] < b < fin_span[1]}
         breaks.update(fin_span)
     points = np.array(sorted(breaks))
-    points = points[np.concatenate([[True], np.diff(points) > 1e-12 * length])]
+    points = points[np.concatenate([[True], np.diff(points) > 1e-9 * length])]
     points[-1] = length
+    if fin_span is not None:  # a shoulder within round-off of a fin edge is that edge
+        for edge in fin_span:
+            points[np.argmin(np.abs(points - edge))] = edge
     segments = list(itertools.pairwise(points.tolist()))
     free = [(a, b) for a, b in segments if fin_span is None or (a, b) != fin_span]
     weight = np.array([(b - a) * (3.0 if a == 0.0 else 1.0) for a, b in free])
