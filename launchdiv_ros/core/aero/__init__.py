@@ -1,1 +1,22 @@
-"""The 3D low-order panel method: surface mesh, influence coefficients, solver, loads."""
+"""The 3D low-order panel method: surface mesh, influence coefficients, solver, loads.
+
+Public API (SI units; x aft from the nose tip, z up; normal force +z, moment nose-up +):
+
+- ``station_loads(vehicle, mach=None, resolution="default") -> StationLoads``: the per-station
+  slopes C_Nα,j, C_mα,j for the structure (physics.md §3);
+- ``solve_flow(mesh, mach, alpha_rad) -> FlowSolution``: the panel solution on a mesh;
+- ``vehicle_mesh(geometry, resolution)``: the cached panel mesh of a vehicle geometry.
+"""
+
+from launchdiv_ros.core.aero.sections import sectional_slopes, station_loads, vehicle_mesh
+from launchdiv_ros.core.aero.solver import FlowSolution, UnitSolution, solve_flow, unit_solution
+
+__all__ = [
+    "FlowSolution",
+    "UnitSolution",
+    "sectional_slopes",
+    "solve_flow",
+    "station_loads",
+    "unit_solution",
+    "vehicle_mesh",
+]

@@ -1,0 +1,113 @@
+"""Sectional load slopes for the structure from the panel solution (physics.md §3).
+
+The panel solution is linear in incidence: the per-panel slopes ∂Cp/∂α at α = 0 (Eq. 2,
+isentropic, exact derivative) are integrated over each structural segment [ξ_j, ξ_{j+1}]
+(ξ: midpoints between stations, ξ_0 = 0, ξ_N = vehicle length). A panel belongs to the segment
+holding its centroid, so the segments sum exactly to the vehicle totals.
+
+Units: x in m from the nose tip, z up; C_Nα,j per rad on λ = q∞·A_ref; C_mα,j per rad on
+λ·d_ref about x_j, nose-up positive.
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from launchdiv_ros.core.aero.mesh import PanelMesh, Resolution, mesh_vehicle
+from launchdiv_ros.core.aero.solver import FlowSolution, solve_flow
+from launchdiv_ros.core.loads import StationLoads
+
+FloatArray = NDArray[np.float64]
+
+_MESH_CACHE: OrderedDict[tuple[str, str], PanelMesh] = OrderedDict()
+_MESH_CACHE_SIZE = 8
+
+
+def _geometry_key(geometry: Any) -> str:
+    profile = (None if geometry.profile_x is None
+               else (tuple(np.asarray(geometry.profile_x).tolist()),
+                     tuple(np.asarray(geometry.profile_radius).tolist())))
+    return repr((geometry.nose, geometry.sections, profile, geometry.base, geometry.fins))
+
+
+def vehicle_mesh(geometry: Any, resolution: str = "default") -> PanelMesh:
+    """The panel mesh of a vehicle geometry at a preset resolution, cached by value."""
+    key = (_geometry_key(geometry), resolution)
+    mesh = _MESH_CACHE.get(key)
+    if mesh is None:
+        mesh = mesh_vehicle(geometry, Resolution.preset(resolution))
+        _MESH_CACHE[key] = mesh
+        while len(_MESH_CACHE) > _MESH_CACHE_SIZE:
+            _MESH_CACHE.popitem(last=False)
+    else:
+        _MESH_CACHE.move_to_end(key)
+    return mesh
+
+
+def segment_edges(stations_x: FloatArray, length: float) -> FloatArray:
+    """ξ_0 … ξ_N (m): 0, the midpoints between stations, the vehicle length."""
+    x = np.asarray(stations_x, dtype=float)
+    return np.concatenate([[0.0], 0.5 * (x[1:] + x[:-1]), [length]])
+
+
+@dataclass(frozen=True, eq=False)
+class SectionalSlopes:
+    """Per-segment slopes and the panel solution they come from (see module docstring)."""
+
+    loads: StationLoads
+    flow: FlowSolution
+    segment_of_panel: NDArray[np.int64]
+
+
+def sectional_slopes(mesh: PanelMesh, stations_x: FloatArray, length: float, mach: float,
+                     reference_area: float, reference_length: float,
+                     *, pressure_rule: str = "isentropic") -> SectionalSlopes:
+    """C_Nα,j and C_mα,j of every structural segment (module docstring for units and signs).
+
+    ``pressure_rule``: ``isentropic`` (paper Eq. 2, the default) or ``linear`` (−2u/U).
+    """
+    flow = solve_flow(mesh, mach, 0.0)
+    dcp = flow.dcp_dalpha if pressure_rule == "isentropic" else flow.dcp_dalpha_linear
+    if pressure_rule not in ("isentropic", "linear"):
+        from launchdiv_ros.core.errors import InputError
+
+        raise InputError(f"pressure_rule = {pressure_rule!r}: must be isentropic or linear")
+    x = np.asarray(stations_x, dtype=float)
+    edges = segment_edges(x, length)
+    force = -(dcp * mesh.areas)[:, None] * mesh.normals  # ∂F/∂α / q∞ per panel, m²
+    centre = mesh.centroids
+    segment = np.clip(np.searchsorted(edges, centre[:, 0], side="right") - 1, 0, x.size - 1)
+    normal = np.bincount(segment, weights=force[:, 2], minlength=x.size)
+    # Nose-up moment about x_j of the segment's load: −(x − x_j)·F_z + z·F_x.
+    moment = np.bincount(segment, weights=-(centre[:, 0] - x[segment]) * force[:, 2]
+                         + centre[:, 2] * force[:, 0], minlength=x.size)
+    loads = StationLoads(
+        stations_x=x,
+        cn_alpha=normal / reference_area,
+        cm_alpha=moment / (reference_area * reference_length),
+        reference_area=reference_area,
+        reference_length=reference_length,
+        mach=float(mach),
+        segment_edges=edges,
+    )
+    return SectionalSlopes(loads, flow, segment)
+
+
+def station_loads(vehicle: Any, mach: float | None = None, resolution: str = "default"
+                  ) -> StationLoads:
+    """Per-station aerodynamic load slopes of ``vehicle`` from the panel method.
+
+    ``mach``: free-stream Mach number (default ``vehicle.flight.mach``; M ≥ 1 raises
+    UnsupportedError); ``resolution``: ``coarse`` | ``default`` | ``fine``. Cached: repeated
+    calls with the same geometry, resolution and Mach do not solve again.
+    """
+    mesh = vehicle_mesh(vehicle.geometry, resolution)
+    m = float(vehicle.flight.mach if mach is None else mach)
+    slopes = sectional_slopes(mesh, vehicle.structure.x, vehicle.geometry.length, m,
+                              float(vehicle.reference.area), float(vehicle.reference.diameter))
+    return slopes.loads

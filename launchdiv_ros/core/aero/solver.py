@@ -1,0 +1,452 @@
+"""Low-order source + doublet panel solver (Morino / VSAERO type, Dirichlet internal condition).
+
+Conventions: x aft from the nose tip, y starboard, z up (m). The free stream is
+V∞ = U (cos α, 0, sin α): α > 0 is nose-up incidence, the air moves aft. Normal force is +z
+(up), pitching moment nose-up positive. Velocities are in units of U, potentials in m (per unit
+U), Cp is dimensionless, forces are reported on q (m²) and moments on q (m³).
+
+Formulation (physics.md §6): constant source σ = −V∞·n and constant doublet μ on every panel;
+the perturbation potential inside the body is zero, so μ is the outer perturbation potential.
+Doublet-only wakes leave every shedding edge (fin trailing edges, flat-base rim) along +x with
+μ_wake = μ_upper − μ_lower (Kutta). The surface velocity is V∞ − (V∞·n)n + ∇_s μ.
+
+Subsonic compressibility (Göthert): the incompressible problem is solved for the mesh stretched
+by 1/β along x. The axial free stream keeps U; the cross-flow drives the stretched body at
+β U_z, which is the body-axis form of "stretch along the free stream" for small α (the stretched
+body's incidence is tan α′ = β tan α). The perturbation velocities map back as
+u = u′/β², v = v′/β, w = w′/β, then the pressure rule is applied on the physical panels.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import time
+from collections import OrderedDict
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import scipy.linalg
+import scipy.sparse
+from numpy.typing import NDArray
+
+from launchdiv_ros.core.aero.influence import doublet_exact, influence_block, source_exact
+from launchdiv_ros.core.errors import InputError, MeshError, UnsupportedError
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+
+GAMMA = 1.4
+#: Wake length in body lengths: far enough that its far end has no influence (≈ 1e-7).
+WAKE_LENGTH_FACTOR = 1000.0
+#: Rows of the influence matrix assembled at once (bounds the memory of one block).
+_BLOCK_ENTRIES = 1_500_000
+_CACHE_SIZE = 32
+#: ``PanelMesh.component`` code of the flat base face.
+BASE_COMPONENT = 1
+#: Base models: the rim wake as a stream tube (Kutta doublet + the sources that make it the
+#: body's cylindrical dead-air continuation; the default) or a doublet-only sheet.
+BASE_STREAM_TUBE = "stream_tube"
+BASE_DOUBLET_ONLY = "doublet_only"
+BASE_MODELS = (BASE_STREAM_TUBE, BASE_DOUBLET_ONLY)
+
+
+def pressure_coefficient_isentropic(speed_squared: FloatArray, mach: float) -> FloatArray:
+    """Cp by the paper's Eq. 2 (isentropic), from |V|²/U²; at M = 0 it is 1 − |V|²/U²."""
+    q2 = np.asarray(speed_squared, dtype=float)
+    if mach == 0.0:
+        return 1.0 - q2
+    m2 = mach * mach
+    base = 1.0 + 0.5 * (GAMMA - 1.0) * m2 * (1.0 - q2)
+    return 2.0 / (GAMMA * m2) * (np.maximum(base, 0.0) ** (GAMMA / (GAMMA - 1.0)) - 1.0)
+
+
+def isentropic_slope(speed_squared: FloatArray, mach: float) -> FloatArray:
+    """dCp/d(|V|²/U²) of Eq. 2 (−1 at M = 0)."""
+    q2 = np.asarray(speed_squared, dtype=float)
+    if mach == 0.0:
+        return -np.ones_like(q2)
+    base = 1.0 + 0.5 * (GAMMA - 1.0) * mach * mach * (1.0 - q2)
+    return -(np.maximum(base, 0.0) ** (1.0 / (GAMMA - 1.0)))
+
+
+def _mesh_key(mesh: Any) -> str:
+    digest = hashlib.sha1()
+    for name in ("vertices", "panels", "mirror_index", "wake_edges", "wake_upper", "wake_lower"):
+        array = np.ascontiguousarray(getattr(mesh, name))
+        digest.update(name.encode())
+        digest.update(str(array.dtype).encode() + str(array.shape).encode())
+        digest.update(array.tobytes())
+    return digest.hexdigest()
+
+
+@dataclass(frozen=True, eq=False)
+class UnitSolution:
+    """The two unit solutions of one mesh at one Mach number (the flow is linear in them).
+
+    ``*_axial`` answer a unit free stream along +x, ``*_normal`` one along +z, both on the
+    physical mesh: perturbation potential μ (m per unit U) and perturbation velocity (P, 3) in
+    units of U, Göthert-mapped. ``sigma_*`` are the physical source strengths −V∞·n.
+    """
+
+    mach: float
+    mu_axial: FloatArray
+    mu_normal: FloatArray
+    perturbation_axial: FloatArray
+    perturbation_normal: FloatArray
+    sigma_axial: FloatArray
+    sigma_normal: FloatArray
+    unknowns: int
+    symmetric: bool
+    assembly_seconds: float
+    solve_seconds: float
+
+    def total_velocity(self, alpha_rad: float) -> FloatArray:
+        """Surface velocity (P, 3) in units of U at incidence α (rad)."""
+        ca, sa = np.cos(alpha_rad), np.sin(alpha_rad)
+        free = np.array([ca, 0.0, sa])
+        return free + ca * self.perturbation_axial + sa * self.perturbation_normal
+
+
+@dataclass(frozen=True, eq=False)
+class FlowSolution:
+    """The panel solution at one Mach number and incidence.
+
+    Per panel (physical mesh order): ``mu`` perturbation potential (m per unit U), ``sigma``
+    source strength (per unit U), ``velocity`` surface velocity (units of U), ``cp`` by Eq. 2
+    (isentropic), ``cp_linear`` = −2u/U. ``force_on_q`` = F/q∞ (m², x aft, z up) by pressure
+    integration −Σ Cp n A on the physical panels; ``pitching_moment_on_q`` = M/q∞ (m³) about
+    ``moment_reference`` (m), nose-up +. ``dcp_dalpha`` / ``dcp_dalpha_linear`` are the exact
+    slopes ∂Cp/∂α at α = 0 (per rad) of the two pressure rules; ``normal_force_slope_on_q``
+    (m²/rad) and ``pitching_moment_slope_on_q`` (m³/rad) are their integrals.
+    """
+
+    mesh: Any
+    mach: float
+    alpha_rad: float
+    mu: FloatArray
+    sigma: FloatArray
+    velocity: FloatArray
+    cp: FloatArray
+    cp_linear: FloatArray
+    dcp_dalpha: FloatArray
+    dcp_dalpha_linear: FloatArray
+    force_on_q: FloatArray
+    pitching_moment_on_q: float
+    normal_force_slope_on_q: float
+    pitching_moment_slope_on_q: float
+    moment_reference: FloatArray
+    unit: UnitSolution = field(repr=False)
+
+    @property
+    def panel_count(self) -> int:
+        return int(self.mu.size)
+
+
+def _validate_mach(mach: float) -> float:
+    if not np.isfinite(mach) or mach < 0.0:
+        raise InputError(f"mach = {mach!r}: must be a finite number ≥ 0")
+    if mach >= 1.0:
+        raise UnsupportedError(f"mach = {mach:g}: not supported, the panel solver is subsonic "
+                               "(M < 1)")
+    return float(mach)
+
+
+def _panel_diameters(corners: FloatArray) -> FloatArray:
+    diffs = corners[:, :, None, :] - corners[:, None, :, :]
+    return np.sqrt(np.max(np.einsum("pabk,pabk->pab", diffs, diffs), axis=(1, 2)))
+
+
+def _symmetry_representatives(mesh: Any) -> IntArray | None:
+    """Panels kept by the y → −y symmetry (one of each mirror pair), or None if unusable."""
+    mirror = np.asarray(getattr(mesh, "mirror_index", np.empty(0)), dtype=np.int64)
+    n = mesh.centroids.shape[0]
+    if mirror.shape != (n,) or np.any(mirror < 0) or np.any(mirror >= n):
+        return None
+    if np.any(mirror[mirror] != np.arange(n)):
+        return None
+    flipped = mesh.centroids[mirror] * np.array([1.0, -1.0, 1.0])
+    scale = np.max(np.abs(mesh.vertices)) + 1e-300
+    if np.max(np.abs(flipped - mesh.centroids)) > 1e-6 * scale:
+        return None
+    return np.flatnonzero(np.arange(n) <= mirror)
+
+
+def _wake_corners(mesh: Any) -> FloatArray:
+    """Wake strips (W, 4, 3): each shedding edge swept along +x, normal on the upper side."""
+    edges = np.asarray(mesh.wake_edges, dtype=np.int64).reshape(-1, 2)
+    if edges.size == 0:
+        return np.zeros((0, 4, 3))
+    a = mesh.vertices[edges[:, 0]]
+    b = mesh.vertices[edges[:, 1]]
+    extent = np.ptp(mesh.vertices[:, 0]) + np.ptp(mesh.vertices[:, 2])
+    sweep = np.array([WAKE_LENGTH_FACTOR * extent, 0.0, 0.0])
+    normal = np.cross(b - a, np.broadcast_to(sweep, a.shape))
+    upper_normal = mesh.normals[np.asarray(mesh.wake_upper, dtype=np.int64)]
+    flip = np.einsum("wk,wk->w", normal, upper_normal) < 0.0
+    a2 = np.where(flip[:, None], b, a)
+    b2 = np.where(flip[:, None], a, b)
+    return np.stack([a2, b2, b2 + sweep, a2 + sweep], axis=1)
+
+
+@dataclass(frozen=True, eq=False)
+class _Wake:
+    """The wake strips, their Kutta map onto the panels and the base stream tube's sources."""
+
+    corners: FloatArray  # (W, 4, 3)
+    kutta: scipy.sparse.csr_matrix  # (W, P): μ_wake = kutta @ μ
+    tube: IntArray  # strips shed from the flat-base rim
+    tube_sigma: FloatArray  # (T, 2) their sources for unit free streams along x and z
+
+
+def _wakes(mesh: Any, base_model: str) -> _Wake:
+    n = mesh.centroids.shape[0]
+    corners = _wake_corners(mesh)
+    upper = np.asarray(mesh.wake_upper, dtype=np.int64)
+    lower = np.asarray(mesh.wake_lower, dtype=np.int64)
+    w = upper.size
+    kutta = scipy.sparse.csr_matrix(
+        (np.r_[np.ones(w), -np.ones(w)], (np.r_[np.arange(w), np.arange(w)], np.r_[upper, lower])),
+        shape=(w, n))
+    tube = np.zeros(0, dtype=np.int64)
+    if base_model == BASE_STREAM_TUBE and w:
+        tube = np.flatnonzero(np.asarray(mesh.component)[lower] == BASE_COMPONENT)
+    c = corners[tube]
+    area_vector = np.cross(c[:, 2] - c[:, 0], c[:, 3] - c[:, 1]) if tube.size else np.zeros((0, 3))
+    unit_normal = area_vector / np.maximum(np.linalg.norm(area_vector, axis=1), 1e-300)[:, None]
+    return _Wake(corners, kutta, tube, -unit_normal[:, [0, 2]])
+
+
+def _panel_sigma(mesh: Any, base_model: str) -> FloatArray:
+    """Source strengths (P, 2) for unit free streams along x and z: σ = −V∞·n.
+
+    With the stream-tube base model the base face is transparent to the axial stream: the
+    region aft of it is the body's dead-air continuation, whose perturbation potential is zero
+    like the body's interior, so no flow is forced round the rim.
+    """
+    sigma = -np.asarray(mesh.normals)[:, [0, 2]].copy()
+    if base_model == BASE_STREAM_TUBE:
+        sigma[np.asarray(mesh.component) == BASE_COMPONENT, 0] = 0.0
+    return sigma
+
+
+def _assemble(mesh: Any, rows: IntArray, base_model: str) -> tuple[FloatArray, FloatArray]:
+    """Doublet matrix (rows × P, wakes folded in by Kutta) and source-driven RHS (rows × 2)."""
+    centroids, normals, areas = mesh.centroids, mesh.normals, mesh.areas
+    corners = mesh.corners
+    diameters = _panel_diameters(corners)
+    n = centroids.shape[0]
+    wake = _wakes(mesh, base_model)
+    sigma = _panel_sigma(mesh, base_model)
+    strips = wake.corners.shape[0]
+    tube = wake.corners[wake.tube]
+    tube_normals = np.cross(tube[:, 2] - tube[:, 0], tube[:, 3] - tube[:, 1])
+    tube_normals /= np.maximum(np.linalg.norm(tube_normals, axis=1), 1e-300)[:, None]
+    tube_centroids = tube.mean(axis=1)
+    matrix = np.empty((rows.size, n))
+    rhs = np.empty((rows.size, 2))
+    block = max(1, _BLOCK_ENTRIES // max(n, 1))
+    for start in range(0, rows.size, block):
+        chunk = rows[start:start + block]
+        m = chunk.size
+        points = centroids[chunk]
+        doublet, source = influence_block(points, corners, centroids, normals, areas, diameters)
+        assert source is not None
+        doublet[np.arange(m), chunk] = -0.5  # the control point is just inside its panel
+        rhs_block = -(source @ sigma)
+        if strips:
+            pts = np.repeat(points, strips, axis=0)
+            wake_doublet = doublet_exact(pts, np.tile(wake.corners, (m, 1, 1))).reshape(m, strips)
+            doublet += (wake.kutta.T @ wake_doublet.T).T
+        if wake.tube.size:
+            t = wake.tube.size
+            tube_source = source_exact(np.repeat(points, t, axis=0), np.tile(tube, (m, 1, 1)),
+                                       np.tile(tube_centroids, (m, 1)),
+                                       np.tile(tube_normals, (m, 1))).reshape(m, t)
+            rhs_block -= tube_source @ wake.tube_sigma
+        matrix[start:start + m] = doublet
+        rhs[start:start + m] = rhs_block
+    return matrix, rhs
+
+
+def _adjacent_pairs(mesh: Any) -> tuple[IntArray, IntArray]:
+    """Pairs (i, j) of panels sharing a vertex on the same smooth face (normals within 60°)."""
+    v = mesh.vertices
+    scale = np.max(np.abs(v)) + 1e-300
+    _, welded = np.unique(np.round(v / (1e-9 * scale)).astype(np.int64), axis=0,
+                          return_inverse=True)
+    welded = welded.ravel()
+    n = mesh.panels.shape[0]
+    ids = welded[mesh.panels]
+    rows = np.repeat(np.arange(n), 4)
+    incidence = scipy.sparse.csr_matrix((np.ones(rows.size), (rows, ids.ravel())),
+                                        shape=(n, int(welded.max()) + 1))
+    incidence.data[:] = 1.0
+    incidence.sum_duplicates()
+    incidence.data[:] = 1.0
+    adjacency = (incidence @ incidence.T).tocoo()
+    i, j = adjacency.row, adjacency.col
+    keep = (i != j) & (np.einsum("pk,pk->p", mesh.normals[i], mesh.normals[j]) > 0.5)
+    return i[keep].astype(np.int64), j[keep].astype(np.int64)
+
+
+def surface_gradient(mesh: Any, values: FloatArray,
+                     pairs: tuple[IntArray, IntArray] | None = None) -> FloatArray:
+    """Tangential gradient (P, 3) of a panel-constant field by weighted least squares.
+
+    Neighbours are the panels sharing a vertex on the same smooth face; the fit is done in each
+    panel's tangent plane (weights 1/distance²), so it is central on a regular grid.
+    """
+    i, j = _adjacent_pairs(mesh) if pairs is None else pairs
+    n = mesh.normals
+    d = mesh.centroids[j] - mesh.centroids[i]
+    d -= np.einsum("pk,pk->p", d, n[i])[:, None] * n[i]
+    w = 1.0 / np.maximum(np.einsum("pk,pk->p", d, d), 1e-300)
+    count = values.shape[0]
+    normal_matrix = np.zeros((count, 3, 3))
+    rhs = np.zeros((count, 3))
+    np.add.at(normal_matrix, i, w[:, None, None] * d[:, :, None] * d[:, None, :])
+    np.add.at(rhs, i, (w * (values[j] - values[i]))[:, None] * d)
+    # The normal direction is pinned to zero slope so the 3×3 system is regular.
+    weight = np.trace(normal_matrix, axis1=1, axis2=2)[:, None, None] + 1e-300
+    normal_matrix += weight * n[:, :, None] * n[:, None, :]
+    return np.linalg.solve(normal_matrix, rhs[:, :, None])[:, :, 0]
+
+
+_CACHE: OrderedDict[tuple[str, float, bool, str], UnitSolution] = OrderedDict()
+
+
+def clear_cache() -> None:
+    """Forget every cached solution."""
+    _CACHE.clear()
+
+
+def cache_info() -> dict[str, int]:
+    return {"size": len(_CACHE), "maxsize": _CACHE_SIZE}
+
+
+def _check_mesh(mesh: Any) -> None:
+    if mesh.panels.shape[0] < 4:
+        raise MeshError(f"panel count = {mesh.panels.shape[0]}: a mesh needs ≥ 4 panels")
+    if np.any(~np.isfinite(mesh.areas)) or np.any(mesh.areas <= 0.0):
+        k = int(np.flatnonzero(~(mesh.areas > 0.0))[0])
+        raise MeshError(f"panel[{k}] area = {mesh.areas[k]!r}: must be > 0 (degenerate panel)")
+
+
+def unit_solution(mesh: Any, mach: float, *, use_symmetry: bool = True,
+                  base_model: str = BASE_STREAM_TUBE) -> UnitSolution:
+    """Solve (or fetch from the cache) the axial and normal unit problems of ``mesh`` at M.
+
+    ``use_symmetry`` solves the half system (one panel of each y → −y mirror pair) when the
+    mesh's ``mirror_index`` is a valid image map; ``base_model`` is one of BASE_MODELS.
+    """
+    mach = _validate_mach(mach)
+    if base_model not in BASE_MODELS:
+        raise InputError(f"base_model = {base_model!r}: must be one of {', '.join(BASE_MODELS)}")
+    key = (_mesh_key(mesh), round(mach, 12), bool(use_symmetry), base_model)
+    cached = _CACHE.get(key)
+    if cached is not None:
+        _CACHE.move_to_end(key)
+        return cached
+    _check_mesh(mesh)
+    beta = float(np.sqrt(1.0 - mach * mach))
+    solved_mesh = mesh if beta == 1.0 else mesh.stretched(1.0 / beta)
+    n = solved_mesh.centroids.shape[0]
+    reps = _symmetry_representatives(solved_mesh) if use_symmetry else None
+    rows = np.arange(n) if reps is None else reps
+    t0 = time.perf_counter()
+    matrix, rhs = _assemble(solved_mesh, rows, base_model)
+    if reps is not None:
+        mirror = np.asarray(solved_mesh.mirror_index, dtype=np.int64)[reps]
+        matrix = matrix[:, reps] + np.where(mirror != reps, 1.0, 0.0) * matrix[:, mirror]
+    t1 = time.perf_counter()
+    try:
+        factors = scipy.linalg.lu_factor(matrix, overwrite_a=True, check_finite=False)
+        reduced = scipy.linalg.lu_solve(factors, rhs, check_finite=False)
+    except (np.linalg.LinAlgError, ValueError) as err:
+        raise MeshError(f"influence matrix of {n} panels: singular ({err})") from err
+    t2 = time.perf_counter()
+    if reps is None:
+        mu = reduced
+    else:
+        mu = np.empty((n, 2))
+        mu[reps] = reduced
+        mu[np.asarray(solved_mesh.mirror_index)[reps]] = reduced
+    pairs = _adjacent_pairs(solved_mesh)
+    sigma_prime = _panel_sigma(solved_mesh, base_model)
+    pert = []
+    for k in range(2):
+        grad = surface_gradient(solved_mesh, mu[:, k], pairs)
+        pert.append(grad + sigma_prime[:, k, None] * solved_mesh.normals)
+    to_physical = np.array([1.0 / beta**2, 1.0 / beta, 1.0 / beta])
+    # The stretched cross-flow problem is driven by β·U_z (see the module docstring).
+    solution = UnitSolution(
+        mach=mach,
+        mu_axial=mu[:, 0] / beta,
+        mu_normal=mu[:, 1],
+        perturbation_axial=pert[0] * to_physical,
+        perturbation_normal=beta * pert[1] * to_physical,
+        sigma_axial=_panel_sigma(mesh, base_model)[:, 0],
+        sigma_normal=_panel_sigma(mesh, base_model)[:, 1],
+        unknowns=int(rows.size),
+        symmetric=reps is not None,
+        assembly_seconds=t1 - t0,
+        solve_seconds=t2 - t1,
+    )
+    _CACHE[key] = solution
+    while len(_CACHE) > _CACHE_SIZE:
+        _CACHE.popitem(last=False)
+    return solution
+
+
+def _pitching_moment(force: FloatArray, points: FloatArray, reference: FloatArray) -> FloatArray:
+    """Nose-up moment of forces (…, 3) at points (…, 3) about ``reference``: −Δx·F_z + Δz·F_x."""
+    arm = points - reference
+    return -arm[..., 0] * force[..., 2] + arm[..., 2] * force[..., 0]
+
+
+def solve_flow(mesh: Any, mach: float, alpha_rad: float,
+               moment_reference: tuple[float, float, float] = (0.0, 0.0, 0.0),
+               *, use_symmetry: bool = True, base_model: str = BASE_STREAM_TUBE) -> FlowSolution:
+    """The flow about ``mesh`` at Mach ``mach`` (0 ≤ M < 1) and incidence ``alpha_rad`` (rad).
+
+    Raises UnsupportedError for M ≥ 1 and MeshError for a degenerate mesh. Cached by mesh
+    arrays and Mach, so sweeps in α are free. See :class:`FlowSolution` for units and signs.
+    """
+    if not np.isfinite(alpha_rad):
+        raise InputError(f"alpha_rad = {alpha_rad!r}: must be finite")
+    unit = unit_solution(mesh, mach, use_symmetry=use_symmetry, base_model=base_model)
+    velocity = unit.total_velocity(alpha_rad)
+    speed2 = np.einsum("pk,pk->p", velocity, velocity)
+    cp = pressure_coefficient_isentropic(speed2, unit.mach)
+    ca, sa = np.cos(alpha_rad), np.sin(alpha_rad)
+    u = ca * unit.perturbation_axial[:, 0] + sa * unit.perturbation_normal[:, 0]
+    cp_linear = -2.0 * u
+    # Slopes at α = 0: d|V|²/dα = 2 V(0)·dV/dα with dV/dα = ẑ + perturbation_normal.
+    v0 = unit.total_velocity(0.0)
+    dv = np.array([0.0, 0.0, 1.0]) + unit.perturbation_normal
+    dcp = isentropic_slope(np.einsum("pk,pk->p", v0, v0), unit.mach) * 2.0 * np.einsum(
+        "pk,pk->p", v0, dv)
+    dcp_linear = -2.0 * unit.perturbation_normal[:, 0]
+    ref = np.asarray(moment_reference, dtype=float)
+    panel_force = -(cp * mesh.areas)[:, None] * mesh.normals
+    panel_force_slope = -(dcp * mesh.areas)[:, None] * mesh.normals
+    return FlowSolution(
+        mesh=mesh,
+        mach=unit.mach,
+        alpha_rad=float(alpha_rad),
+        mu=ca * unit.mu_axial + sa * unit.mu_normal,
+        sigma=ca * unit.sigma_axial + sa * unit.sigma_normal,
+        velocity=velocity,
+        cp=cp,
+        cp_linear=cp_linear,
+        dcp_dalpha=dcp,
+        dcp_dalpha_linear=dcp_linear,
+        force_on_q=panel_force.sum(axis=0),
+        pitching_moment_on_q=float(_pitching_moment(panel_force, mesh.centroids, ref).sum()),
+        normal_force_slope_on_q=float(panel_force_slope[:, 2].sum()),
+        pitching_moment_slope_on_q=float(
+            _pitching_moment(panel_force_slope, mesh.centroids, ref).sum()),
+        moment_reference=ref,
+        unit=unit,
+    )
