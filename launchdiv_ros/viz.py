@@ -4,11 +4,13 @@ Pure functions from core results to ``visualization_msgs/MarkerArray`` and back;
 physics. Frame ``vehicle``: x along the axis from the nose tip aft (m), z "up" (the structure's +y,
 the aerodynamics' +z, physics.md §1), y completing a right-handed frame (the mesh's own y).
 
-Surface (``/launchdiv/viz/surface``, latched): one TRIANGLE_LIST marker, each quadrilateral panel
+Surface (``/launchdiv/viz/surface``, latched): one TRIANGLE_LIST marker per mesh component (id =
+component: 0 body, 1 base, 2 + k fin k), each quadrilateral panel
 split into the triangles (v0, v1, v2) and (v0, v2, v3), all six points coloured by the panel's Cp
 on a blue–white–red scale (blue = ``cp_min``, white = mid-range, red = ``cp_max``); plus one
 TEXT_VIEW_FACING legend whose text is ``cp_min=<float> cp_max=<float> mach=<float>
-alpha_deg=<float>`` (Python ``repr`` of each number, an exact round trip). The colour scale is
+alpha_deg=<float> d_ref_m=<float> a_ref_m2=<float>`` (Python ``repr`` of each number, an exact
+round trip). The colour scale is
 piecewise linear, so :func:`surface_from_markers` recovers every panel's Cp to float32 precision
 from the bag alone (the report draws Fig. 3 from it).
 
@@ -21,7 +23,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -35,6 +37,17 @@ AXIS_NS_SUFFIX = "/axis"
 STATIONS_NS_SUFFIX = "/stations"
 #: Default display exaggeration of the deflection (the real one is millimetres on metres).
 DEFAULT_EXAGGERATION = 50.0
+
+
+class SurfaceMarkers(NamedTuple):
+    """A surface read back from markers: vertices (4P, 3) m, panels (P, 4), cp (P,),
+    component (P,), and the legend's numbers."""
+
+    vertices: FloatArray
+    panels: NDArray[np.int64]
+    cp: FloatArray
+    component: NDArray[np.int64]
+    legend: dict[str, float]
 
 
 # --- the Cp colour scale ------------------------------------------------------------------------
@@ -108,13 +121,19 @@ def _marker(ns: str, marker_id: int, kind: int, stamp_s: float) -> Any:
 
 # --- surface ------------------------------------------------------------------------------------
 def surface_markers(vertices: ArrayLike, panels: ArrayLike, cp: ArrayLike, *,
+                    component: ArrayLike | None = None,
                     mach: float = math.nan, alpha_deg: float = math.nan,
+                    reference_length: float = math.nan, reference_area: float = math.nan,
                     cp_range: tuple[float, float] | None = None) -> Any:
-    """MarkerArray: the panel mesh as a TRIANGLE_LIST coloured by per-panel Cp, and its legend.
+    """MarkerArray: the panel mesh as TRIANGLE_LISTs coloured by per-panel Cp, and its legend.
 
     vertices: (V, 3) m in the vehicle frame; panels: (P, 4) vertex indices (a repeated index makes
-    a triangle); cp: (P,) pressure coefficient at each panel (dimensionless). ``cp_range`` fixes
-    the colour scale (default: the data's min and max).
+    a triangle); cp: (P,) pressure coefficient at each panel (dimensionless); component: (P,)
+    mesh component of each panel (0 body, 1 base, 2 + k fin k; default all 0): one marker per
+    component, its id the component, panels in mesh order within it. mach, alpha_deg (deg),
+    reference_length d_ref (m) and reference_area A_ref (m²) of the solution go into the legend
+    so a bag reader can renormalise the loads. ``cp_range`` fixes the colour scale (default: the
+    data's min and max).
     """
     from visualization_msgs.msg import Marker, MarkerArray
 
@@ -124,12 +143,21 @@ def surface_markers(vertices: ArrayLike, panels: ArrayLike, cp: ArrayLike, *,
         raise ValueError("panels must be (P, 4) and cp (P,)")
     if not np.all(np.isfinite(values)):
         raise ValueError("cp must be finite")
+    parts = np.zeros(quads.shape[0], dtype=int) if component is None else np.asarray(
+        component, dtype=int)
+    if parts.shape != values.shape:
+        raise ValueError("component must be (P,)")
     low, high = cp_range if cp_range is not None else (float(values.min()), float(values.max()))
-    surface = _marker(SURFACE_NS, 0, Marker.TRIANGLE_LIST, 0.0)
-    surface.scale.x = surface.scale.y = surface.scale.z = 1.0
-    surface.color.a = 1.0
-    surface.points = _points(panel_triangles(vertices, quads))
-    surface.colors = _colors(np.repeat(cp_colors(values, low, high), 6, axis=0))
+    colors = cp_colors(values, low, high)
+    markers = []
+    for part in np.unique(parts):
+        chosen = parts == part
+        surface = _marker(SURFACE_NS, int(part), Marker.TRIANGLE_LIST, 0.0)
+        surface.scale.x = surface.scale.y = surface.scale.z = 1.0
+        surface.color.a = 1.0
+        surface.points = _points(panel_triangles(vertices, quads[chosen]))
+        surface.colors = _colors(np.repeat(colors[chosen], 6, axis=0))
+        markers.append(surface)
 
     legend = _marker(LEGEND_NS, 0, Marker.TEXT_VIEW_FACING, 0.0)
     verts = np.asarray(vertices, dtype=float)
@@ -138,8 +166,14 @@ def surface_markers(vertices: ArrayLike, panels: ArrayLike, cp: ArrayLike, *,
     legend.scale.z = float(0.04 * np.ptp(verts[:, 0]) or 0.1)
     legend.color.r = legend.color.g = legend.color.b = legend.color.a = 1.0
     legend.text = (f"cp_min={low!r} cp_max={high!r} mach={float(mach)!r} "
-                   f"alpha_deg={float(alpha_deg)!r}")
-    return MarkerArray(markers=[surface, legend])
+                   f"alpha_deg={float(alpha_deg)!r} d_ref_m={float(reference_length)!r} "
+                   f"a_ref_m2={float(reference_area)!r}")
+    return MarkerArray(markers=[*markers, legend])
+
+
+def surface_order(component: ArrayLike) -> NDArray[np.int64]:
+    """Panel indices in the order :func:`surface_markers` emits them (by component, stable)."""
+    return np.argsort(np.asarray(component, dtype=int), kind="stable")
 
 
 def parse_legend(text: str) -> dict[str, float]:
@@ -152,30 +186,33 @@ def parse_legend(text: str) -> dict[str, float]:
     return values
 
 
-def surface_from_markers(
-    message: Any,
-) -> tuple[FloatArray, FloatArray, FloatArray, dict[str, float]]:
-    """Invert :func:`surface_markers`: (vertices (4P, 3) m, panels (P, 4), cp (P,), legend).
+def surface_from_markers(message: Any) -> SurfaceMarkers:
+    """Invert :func:`surface_markers` (panels in :func:`surface_order`).
 
     ``message`` is a MarkerArray (rclpy) or any object with the same attribute layout (e.g. an
-    mcap_ros2 decoded message). The panels are rebuilt from each six-point pair of triangles.
+    mcap_ros2 decoded message). Each panel is rebuilt from its six-point pair of triangles.
     """
     markers = list(message.markers)
-    surface = next((m for m in markers if m.ns == SURFACE_NS), None)
+    surfaces = sorted((m for m in markers if m.ns == SURFACE_NS), key=lambda m: m.id)
     legend_marker = next((m for m in markers if m.ns == LEGEND_NS), None)
-    if surface is None or legend_marker is None:
+    if not surfaces or legend_marker is None:
         raise ValueError("not a launchdiv surface MarkerArray (no surface or legend marker)")
     legend = parse_legend(legend_marker.text)
-    points = np.array([[p.x, p.y, p.z] for p in surface.points], dtype=float)
-    colors = np.array([[c.r, c.g, c.b, c.a] for c in surface.colors], dtype=float)
-    if points.shape[0] % 6 or colors.shape[0] != points.shape[0]:
-        raise ValueError("surface marker: points and colours must come six per panel")
-    tri = points.reshape(-1, 6, 3)
+    blocks, colors, parts = [], [], []
+    for surface in surfaces:
+        points = np.array([[p.x, p.y, p.z] for p in surface.points], dtype=float).reshape(-1, 3)
+        rgba = np.array([[c.r, c.g, c.b, c.a] for c in surface.colors], dtype=float)
+        if points.shape[0] % 6 or rgba.shape[0] != points.shape[0]:
+            raise ValueError("surface marker: points and colours must come six per panel")
+        blocks.append(points.reshape(-1, 6, 3))
+        colors.append(rgba[::6])
+        parts.append(np.full(points.shape[0] // 6, int(surface.id)))
+    tri = np.concatenate(blocks)
     vertices = tri[:, [0, 1, 2, 5], :].reshape(-1, 3)
     panel_count = tri.shape[0]
     panels = np.arange(4 * panel_count).reshape(panel_count, 4)
-    cp = cp_from_colors(colors[::6], legend["cp_min"], legend["cp_max"])
-    return vertices, panels, cp, legend
+    cp = cp_from_colors(np.concatenate(colors), legend["cp_min"], legend["cp_max"])
+    return SurfaceMarkers(vertices, panels, cp, np.concatenate(parts), legend)
 
 
 # --- deformed axis ------------------------------------------------------------------------------
