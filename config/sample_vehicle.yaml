@@ -42,15 +42,19 @@ structure:
     rotary_inertia: [0.0412, 0.0722, 0.0954, 0.1727, 0.1727, 0.1727, 0.1727, 0.1727, 0.1727, 0.2036]
   flexural_rigidity: [1.6e5, 1.9e5, 2.0e5, 2.9e5, 2.9e5, 2.9e5, 2.9e5, 2.9e5, 2.9e5]   # N·m², one per span
 
+# The operating point is the top of the subsonic solver's range at sea level (ISA):
+# q = (γ/2)·p·M² = 0.7 × 101325 Pa × 0.8² = 45.39 kPa, so λ_ref = q·A_ref = 912.7 N. A metal
+# airframe this stiff is far from divergence at subsonic speed: the sweep below is where its
+# divergence lies (λ_div ≈ 41 kN by the paper's criterion), so the margin is large, and honest.
 flight:
-  mach: 0.3
+  mach: 0.8
   alpha_deg: 5.0
-  reference_lambda: 8000.0   # N, operating q·A_ref for the margin
+  reference_lambda: 912.7    # N, operating q·A_ref for the margin
 
 analysis:
   time_step: 0.001
   end_time: 0.018
   compare_time: 0.015
   modes: 9
-  lambda_sweep: {start: 6000.0, stop: 12000.0, step: 500.0}
+  lambda_sweep: {start: 30000.0, stop: 50000.0, step: 2500.0}   # N
   alpha_study_deg: [1.0, 2.0, 5.0]
