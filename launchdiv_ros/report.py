@@ -198,39 +198,6 @@ class _RunHistory:
     incidence: list[FloatArray] = field(default_factory=list)
 
 
-def structure_from_message(msg: Any) -> StructureTable:
-    """Float64MultiArray on /launchdiv/vehicle/structure -> StructureTable."""
-    dims = list(msg.layout.dim)
-    labels = tuple(d.label for d in dims)
-    if labels != topics.STRUCTURE_DIMS:
-        raise ValueError(f"{topics.STRUCTURE} dims {labels}: must be {topics.STRUCTURE_DIMS}")
-    rows, cols = int(dims[0].size), int(dims[1].size)
-    data = np.asarray(msg.data, dtype=float)
-    if cols != 4 or data.size != rows * cols or rows < 1:
-        raise ValueError(f"{topics.STRUCTURE}: {data.size} values for {rows} × {cols}")
-    return StructureTable.from_table(data.reshape(rows, cols))
-
-
-def structure_to_message(structure: Any) -> Any:
-    """A vehicle structure (x, mass, rotary_inertia, flexural_rigidity) -> Float64MultiArray,
-    dims station × ``x_m,mass_kg,rotary_inertia_kg_m2,flexural_rigidity_aft_N_m2`` (EI of the
-    span aft of each station, 0 at the last)."""
-    from std_msgs.msg import Float64MultiArray, MultiArrayDimension
-
-    table = StructureTable(np.asarray(structure.x, dtype=float),
-                           np.asarray(structure.mass, dtype=float),
-                           np.asarray(structure.rotary_inertia, dtype=float),
-                           np.asarray(structure.flexural_rigidity, dtype=float)).as_table()
-    msg = Float64MultiArray()
-    rows, cols = table.shape
-    msg.layout.dim = [
-        MultiArrayDimension(label=topics.STRUCTURE_DIMS[0], size=rows, stride=rows * cols),
-        MultiArrayDimension(label=topics.STRUCTURE_DIMS[1], size=cols, stride=cols),
-    ]
-    msg.data = table.reshape(-1).tolist()
-    return msg
-
-
 def _response_of(history: _RunHistory) -> GustResponse | None:
     if not history.times:
         return None
@@ -278,6 +245,7 @@ def report_data_from_bag(bag: str | Path, *, title: str | None = None,
     when its sweep status is in the bag, else recomputed from the recorded histories (noted).
     """
     from launchdiv_ros import messages
+    from launchdiv_ros.aux_messages import structure_from_message
     from launchdiv_ros.bag import BagReader
     from launchdiv_ros.viz import surface_from_markers
 

@@ -18,6 +18,7 @@ from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray
 
 from launchdiv_ros import messages, topics
+from launchdiv_ros.aux_messages import structure_to_message
 from launchdiv_ros.core.errors import InputError
 from launchdiv_ros.core.vehicle import load_vehicle
 from launchdiv_ros.nodes._base import INTEGER, STRING, descriptor, run_node, vehicle_path
@@ -54,6 +55,9 @@ class ModalBasisNode(Node):
             Float64MultiArray, topics.FREQUENCIES, topics.qos_profile(topics.FREQUENCIES)
         )
         self.modes_publisher = self.create_publisher(Float64MultiArray, topics.MODES, qos)
+        # issue 7: the lumped structure too, latched, so a bag alone can draw Fig. 1
+        self.structure_publisher = self.create_publisher(
+            Float64MultiArray, topics.STRUCTURE, topics.qos_profile(topics.STRUCTURE))
         self.basis = solve_basis(self.vehicle.structure, count)
         self._pending: Any = None
         self.add_on_set_parameters_callback(self._validate)
@@ -64,6 +68,7 @@ class ModalBasisNode(Node):
         """Publish the current basis: frequencies first, then the shapes (both latched)."""
         self.frequencies_publisher.publish(messages.frequencies_to_message(self.basis.frequencies))
         self.modes_publisher.publish(messages.modes_to_message(self.basis))
+        self.structure_publisher.publish(structure_to_message(self.vehicle.structure))
         omega = self.basis.frequencies
         self.get_logger().info(
             f"published {len(omega)} modes, ω = "
