@@ -41,6 +41,7 @@ NODES = [
     "structural_response_node",
     "divergence_monitor_node",
     "recorder_node",
+    "viz_node",
 ]
 
 setup(

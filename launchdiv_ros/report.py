@@ -126,13 +126,13 @@ def structure_of(vehicle: Any) -> StructureTable:
 def compute_surface(vehicle: Any, resolution: str = "coarse", mach: float | None = None,
                     alpha_deg: float | None = None) -> SurfaceCp:
     """Mesh the vehicle and solve the panel flow at (mach, α; default the flight values)."""
-    from launchdiv_ros.core.aero import solver
+    from launchdiv_ros.core import aero
     from launchdiv_ros.core.aero.mesh import Resolution, mesh_vehicle
 
     mach_value = float(vehicle.flight.mach if mach is None else mach)
     degrees = float(vehicle.flight.alpha_deg if alpha_deg is None else alpha_deg)
     mesh = mesh_vehicle(vehicle.geometry, Resolution.preset(resolution))
-    flow = solver.solve_flow(mesh, mach_value, math.radians(degrees))
+    flow = aero.solve_flow(mesh, mach_value, math.radians(degrees))
     return SurfaceCp(np.asarray(mesh.vertices, dtype=float), np.asarray(mesh.panels),
                      np.asarray(mesh.component), np.asarray(flow.cp, dtype=float), mach_value,
                      degrees, float(vehicle.reference.diameter), float(vehicle.reference.area))

@@ -96,3 +96,72 @@ def test_deformation_marker_is_the_exaggerated_axis_at_the_step_time() -> None:
         viz.deformation_markers(x, y, time_s=0.0, run_id="r", exaggeration=0.0)
     with pytest.raises(ValueError, match="one length"):
         viz.deformation_markers(x, y[:-1], time_s=0.0, run_id="r")
+
+
+def test_viz_node_publishes_surface_and_deformed_axis(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The node on an isolated DDS domain: latched surface, one axis marker per state sample."""
+    import os
+    import time
+
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(200 + (os.getpid() + 7) % 31))
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from std_msgs.msg import Float64MultiArray
+
+    from launchdiv_ros import messages, topics
+    from launchdiv_ros.nodes import viz_node
+
+    mesh = _sample_mesh()
+    cp = mesh.centroids[:, 0] - 1.0
+    # the panel solution is another pillar's (and slow): the node's plumbing is tested here
+    monkeypatch.setattr(viz_node, "surface_message", lambda vehicle, res, mach, alpha:
+                        viz.surface_markers(mesh.vertices, mesh.panels, cp,
+                                            component=mesh.component, mach=mach,
+                                            alpha_deg=alpha))
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        node = viz_node.VizNode(context=context)
+        probe = rclpy.create_node("viz_probe", context=context)
+        got: dict[str, list] = {"surface": [], "axis": []}
+        probe.create_subscription(MarkerArray, topics.VIZ_SURFACE, got["surface"].append,
+                                  topics.qos_profile(topics.VIZ_SURFACE))
+        probe.create_subscription(MarkerArray, topics.VIZ_DEFORMATION, got["axis"].append,
+                                  topics.qos_profile(topics.VIZ_DEFORMATION))
+        modes_pub = probe.create_publisher(Float64MultiArray, topics.MODES,
+                                           topics.qos_profile(topics.MODES))
+        from sensor_msgs.msg import JointState
+
+        state_pub = probe.create_publisher(JointState, topics.STATE,
+                                           topics.qos_profile(topics.STATE))
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(node)
+        executor.add_node(probe)
+        x = np.linspace(0.184, 3.496, 10)
+        basis = type("B", (), {"stations_x": x, "deflection": np.ones((2, 10)),
+                               "slope": np.zeros((2, 10))})()
+        modes_pub.publish(messages.modes_to_message(basis))
+        deadline = time.monotonic() + 10.0
+        while time.monotonic() < deadline and (node.stations_x is None or not got["surface"]):
+            executor.spin_once(timeout_sec=0.05)
+        assert node.stations_x is not None and got["surface"], "no modes or surface"
+        names = topics.station_names(10)
+        y = 1e-3 * np.arange(10)
+        for k in range(3):
+            state_pub.publish(messages.state_to_message("run_x", 0.001 * k, (k + 1) * y,
+                                                        np.zeros(10), np.zeros(10), names))
+        while time.monotonic() < deadline and len(got["axis"]) < 3:
+            executor.spin_once(timeout_sec=0.05)
+        read = viz.surface_from_markers(got["surface"][-1])
+        np.testing.assert_allclose(read.cp, cp[viz.surface_order(mesh.component)],
+                                   atol=1e-6 * np.ptp(cp))
+        assert len(got["axis"]) == 3
+        for k, message in enumerate(got["axis"]):
+            gx, gy, _ = viz.deflection_from_markers(message)
+            np.testing.assert_array_equal(gx, x)
+            np.testing.assert_allclose(gy, (k + 1) * y, rtol=1e-12, atol=1e-18)
+        executor.shutdown()
+        node.close()
+    finally:
+        context.try_shutdown()

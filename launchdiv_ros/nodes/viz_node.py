@@ -1,0 +1,190 @@
+"""viz_node: 3D markers for Foxglove and RViz (frame ``vehicle``), issue 7.
+
+Publishes
+- ``/launchdiv/viz/surface`` (visualization_msgs/MarkerArray, latched): the panel mesh coloured
+  by Cp at (``mach``, ``alpha_deg``), solved once at start and again when either changes;
+- ``/launchdiv/viz/deformation`` (MarkerArray, every ``decimation``-th step): the deformed axis
+  (x_j, 0, ``exaggeration``·y_j) of the run in progress, stamped with the simulation time.
+
+Subscribes ``/launchdiv/structure/modes`` and ``/launchdiv/aero/loads`` for the station
+positions x_j (m) and ``/launchdiv/response/state`` for the deflections y_j (m).
+
+Parameters: ``config`` (vehicle YAML, read-only; empty = the sample), ``resolution`` (mesh
+preset, read-only: coarse, default, fine), ``mach`` (0 … 0.95), ``alpha_deg`` (−20 … 20, the
+incidence of the Cp colouring), ``exaggeration`` (> 0, display scale of y), ``decimation`` (≥ 1).
+The node computes no physics: core.aero meshes and solves, launchdiv_ros.viz builds the markers.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import threading
+from collections.abc import Sequence
+from typing import Any
+
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+from visualization_msgs.msg import MarkerArray
+
+from launchdiv_ros import messages, topics, viz
+from launchdiv_ros.core.errors import InputError
+from launchdiv_ros.core.vehicle import load_vehicle
+from launchdiv_ros.nodes._base import (
+    DOUBLE,
+    INTEGER,
+    STRING,
+    descriptor,
+    parameter_value,
+    run_node,
+    vehicle_path,
+)
+
+NODE_NAME = "viz_node"
+RESOLUTIONS = ("coarse", "default", "fine")
+
+
+def surface_message(vehicle: Any, resolution: str, mach: float, alpha_deg: float) -> Any:
+    """The surface MarkerArray of a vehicle: core mesh + core panel solution, Cp per panel."""
+    from launchdiv_ros.report import compute_surface
+
+    surface = compute_surface(vehicle, resolution, mach, alpha_deg)
+    return viz.surface_markers(
+        surface.vertices, surface.panels, surface.cp, component=surface.component,
+        mach=surface.mach, alpha_deg=surface.alpha_deg,
+        reference_length=surface.reference_length, reference_area=surface.reference_area)
+
+
+class VizNode(Node):
+    """Surface coloured by Cp (latched) and the deformed axis per step."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(NODE_NAME, **kwargs)
+        config = self.declare_parameter(
+            "config", "", descriptor("vehicle YAML file (empty: the sample vehicle)",
+                                     kind=STRING, read_only=True)).value
+        self.vehicle = load_vehicle(vehicle_path(config))
+        self.resolution = self.declare_parameter(
+            "resolution", "coarse",
+            descriptor("panel mesh preset of the surface view", kind=STRING, read_only=True,
+                       constraints="one of " + ", ".join(RESOLUTIONS))).value
+        if self.resolution not in RESOLUTIONS:
+            raise InputError(f"resolution = {self.resolution!r}: must be one of "
+                             + ", ".join(RESOLUTIONS))
+        self.declare_parameter("mach", float(self.vehicle.flight.mach),
+                               descriptor("free-stream Mach number of the Cp view", kind=DOUBLE,
+                                          float_range=(0.0, 0.95)))
+        self.declare_parameter("alpha_deg", float(self.vehicle.flight.alpha_deg),
+                               descriptor("incidence of the Cp view, deg", kind=DOUBLE,
+                                          float_range=(-20.0, 20.0)))
+        self.declare_parameter("exaggeration", viz.DEFAULT_EXAGGERATION,
+                               descriptor("display scale of the deflection (z = k·y)",
+                                          kind=DOUBLE, float_range=(1e-6, 1e6)))
+        self.declare_parameter("decimation", 1,
+                               descriptor("publish the axis every n-th state sample",
+                                          kind=INTEGER, int_range=(1, 1_000_000)))
+        self.surface_publisher = self.create_publisher(
+            MarkerArray, topics.VIZ_SURFACE, topics.qos_profile(topics.VIZ_SURFACE))
+        self.deformation_publisher = self.create_publisher(
+            MarkerArray, topics.VIZ_DEFORMATION, topics.qos_profile(topics.VIZ_DEFORMATION))
+        self.stations_x: Any = None
+        self._count = 0
+        self._lock = threading.Lock()
+        self._solver: threading.Thread | None = None
+        self.create_subscription(Float64MultiArray, topics.MODES, self._on_modes,
+                                 topics.qos_profile(topics.MODES))
+        self.create_subscription(Float64MultiArray, topics.LOADS, self._on_loads,
+                                 topics.qos_profile(topics.LOADS))
+        self.create_subscription(JointState, topics.STATE, self._on_state,
+                                 topics.qos_profile(topics.STATE))
+        self.add_on_set_parameters_callback(self._validate)
+        self.add_post_set_parameters_callback(self._apply)
+        self._solve_surface()
+
+    # -- surface -------------------------------------------------------------------------------
+    def _solve_surface(self) -> None:
+        """Solve in a thread: a fine mesh takes seconds and the axis must keep flowing."""
+        mach = float(parameter_value(self, "mach"))
+        alpha = float(parameter_value(self, "alpha_deg"))
+
+        def work() -> None:
+            try:
+                message = surface_message(self.vehicle, self.resolution, mach, alpha)
+            except Exception as err:  # a failed solve must not take the node down
+                self.get_logger().error(f"surface: panel solve failed: {err}")
+                return
+            self.surface_publisher.publish(message)
+            self.get_logger().info(f"surface published: M = {mach:g}, α = {alpha:g}°")
+
+        self._solver = threading.Thread(target=work, name="viz-surface", daemon=True)
+        self._solver.start()
+
+    def _validate(self, parameters: Sequence[Any]) -> SetParametersResult:
+        for parameter in parameters:
+            if parameter.name in ("mach", "alpha_deg", "exaggeration") and not math.isfinite(
+                    float(parameter.value)):
+                return SetParametersResult(successful=False,
+                                           reason=f"{parameter.name}: must be finite")
+        return SetParametersResult(successful=True)
+
+    def _apply(self, parameters: Sequence[Any]) -> None:
+        if any(p.name in ("mach", "alpha_deg") for p in parameters):
+            self._solve_surface()
+
+    # -- deformed axis -------------------------------------------------------------------------
+    def _set_stations(self, x: Any) -> None:
+        with self._lock:
+            self.stations_x = x
+
+    def _on_modes(self, msg: Float64MultiArray) -> None:
+        try:
+            x, _, _ = messages.modes_from_message(msg)
+        except messages.MalformedMessageError as err:
+            self.get_logger().warning(f"{topics.MODES}: skipped ({err})")
+            return
+        self._set_stations(x)
+
+    def _on_loads(self, msg: Float64MultiArray) -> None:
+        if self.stations_x is not None:
+            return  # the modes' stations are the structure's; loads only stand in until then
+        try:
+            loads = messages.loads_from_message(msg, math.nan, math.nan)
+        except messages.MalformedMessageError as err:
+            self.get_logger().warning(f"{topics.LOADS}: skipped ({err})")
+            return
+        self._set_stations(loads.stations_x)
+
+    def _on_state(self, msg: JointState) -> None:
+        self._count += 1
+        if (self._count - 1) % int(parameter_value(self, "decimation")):
+            return
+        with self._lock:
+            x = self.stations_x
+        if x is None:
+            return  # no station positions yet
+        try:
+            sample = messages.state_from_message(msg)
+        except messages.MalformedMessageError as err:
+            self.get_logger().warning(f"{topics.STATE}: skipped ({err})")
+            return
+        if sample.deflection.size != x.size:
+            self.get_logger().warning(
+                f"{topics.STATE}: {sample.deflection.size} stations, the modes have {x.size}")
+            return
+        self.deformation_publisher.publish(viz.deformation_markers(
+            x, sample.deflection, time_s=sample.t, run_id=sample.run_id,
+            exaggeration=float(parameter_value(self, "exaggeration"))))
+
+    def close(self) -> None:
+        if self._solver is not None:
+            self._solver.join(timeout=0.1)
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    return run_node(VizNode, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
