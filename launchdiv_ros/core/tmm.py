@@ -32,6 +32,7 @@ from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
+import scipy.linalg
 from numpy.typing import NDArray
 
 FloatArray = NDArray[np.float64]
@@ -308,18 +309,38 @@ class TransferModel:
         """
         s = np.asarray(s_nd, dtype=float)
         flat = s.reshape(-1)
-        tiny = np.finfo(float).tiny
-        negatives = np.zeros(flat.size, dtype=np.int64)
+        negatives = self._count_pass(flat, nudge=False)
+        if negatives is None:  # an exactly singular pivot somewhere: redo with the nudge
+            negatives = self._count_pass(flat, nudge=True)
+        return negatives.reshape(s.shape)  # type: ignore[union-attr]
+
+    def _count_pass(self, flat: FloatArray, *, nudge: bool) -> NDArray[np.int64] | None:
+        n = self.station_count
+        dets = np.empty((n, flat.size))
+        leads = np.empty((n, flat.size))
         schur = np.zeros((3, flat.size))
-        last = self.station_count - 1
-        for j in range(self.station_count):
+        tiny = np.finfo(float).tiny
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            self._count_loop(flat, dets, leads, schur, tiny if nudge else 0.0)
+        if not nudge and not (np.all(np.isfinite(dets)) and np.all(dets != 0.0)):
+            return None
+        # Negative eigenvalues of each 2×2 pivot [[a, b], [b, c]]: one if det < 0, two if
+        # det > 0 and a < 0.
+        return (np.count_nonzero(dets < 0.0, axis=0)
+                + 2 * np.count_nonzero((dets > 0.0) & (leads < 0.0), axis=0))
+
+    def _count_loop(self, flat: FloatArray, dets: FloatArray, leads: FloatArray,
+                    schur: FloatArray, nudge: float) -> None:
+        n = self.station_count
+        for j in range(n):
             block = self._block_base[j] - self._block_mass[j] * flat - schur
             det = block[0] * block[2] - block[1] * block[1]
-            det[det == 0.0] = tiny
-            negatives += (det < 0.0) + 2 * ((det > 0.0) & (block[0] < 0.0))
-            if j < last:
+            if nudge:
+                det[det == 0.0] = nudge
+            dets[j] = det
+            leads[j] = block[0]
+            if j < n - 1:
                 schur = (self._schur[j] @ block) / det
-        return negatives.reshape(s.shape)
 
     def _sweep(self, s: FloatArray, *, from_nose: bool) -> tuple[FloatArray, FloatArray]:
         """Orthonormalised propagation of the free-end 2-plane, vectorised over s̃.
@@ -374,13 +395,22 @@ class TransferModel:
         s = np.asarray(s_nd, dtype=float).reshape(-1)
         q_nose, r_nose = self._sweep(s, from_nose=True)
         q_tail, r_tail = self._sweep(s, from_nose=False)
-        # Best meeting station: where det[Q_nose, Q_tail] (orthonormal columns, |det| ≤ 1) is
-        # smallest, by the Laplace expansion in the 2×2 minors (Plücker coordinates).
+        # Best meeting station: W = [Q_nose, Q_tail] has singular values √(1 ± c_i), c_i those
+        # of the 2×2 C = Q_noseᵀ Q_tail. The null vector is accurate to about σ₄/σ₃ of W; σ₄
+        # comes from det W (Laplace expansion in the Plücker coordinates, no cancellation) and
+        # σ₃² = 1 − c₂. Minimise |det W| / σ₃², which also avoids stations where a close second
+        # root makes σ₃ small.
         nose = _compound2_columns(q_nose)
         tail = _compound2_columns(q_tail)
-        closeness = np.abs(nose[0] * tail[5] - nose[1] * tail[4] + nose[2] * tail[3]
-                           + nose[3] * tail[2] - nose[4] * tail[1] + nose[5] * tail[0])
-        station = np.argmin(closeness, axis=0)
+        det_w = np.abs(nose[0] * tail[5] - nose[1] * tail[4] + nose[2] * tail[3]
+                       + nose[3] * tail[2] - nose[4] * tail[1] + nose[5] * tail[0])
+        c = np.einsum("naik,nabk->nibk", q_nose, q_tail)  # (N, 2, 2, K)
+        frob = np.sum(c * c, axis=(1, 2))
+        det_c = np.abs(c[:, 0, 0] * c[:, 1, 1] - c[:, 0, 1] * c[:, 1, 0])
+        c1 = np.sqrt(0.5 * (frob + np.sqrt(np.maximum(frob * frob - 4.0 * det_c**2, 0.0))))
+        c2 = np.where(c1 > 0.0, det_c / np.where(c1 > 0.0, c1, 1.0), 0.0)
+        sigma3_sq = np.maximum(1.0 - c2, np.finfo(float).tiny)
+        station = np.argmin(det_w / sigma3_sq, axis=0)
         columns = np.arange(s.size)
         block = np.concatenate([q_nose[station, :, :, columns],
                                 q_tail[station, :, :, columns]], axis=2)  # (K, 4, 4)
@@ -500,13 +530,21 @@ def _bisect_on_count(model: TransferModel, lo: FloatArray, hi: FloatArray,
     return 0.5 * (lo + hi)
 
 
-def _refine_roots(model: TransferModel, lo: FloatArray, hi: FloatArray) -> FloatArray:
+#: A Newton–Maehly correction this small (relative) is applied and accepted without another
+#: evaluation: the remaining error is of order its square times the root's conditioning.
+_ACCEPT_STEP = 1e-10
+
+
+def _refine_roots(model: TransferModel, lo: FloatArray, hi: FloatArray,
+                  others: FloatArray | None = None) -> FloatArray:
     """Roots of Δ in brackets [lo, hi] (dimensionless s), each holding exactly one root.
 
-    Safeguarded Newton on the determinant polynomial (rtsafe): a Newton step that leaves the
-    current bracket is replaced by bisection, and the bracket shrinks on the sign of Δ at every
-    iterate, so convergence is guaranteed and quadratic near the root. NaN where the ends show
-    no sign change.
+    Safeguarded Newton on the determinant polynomial with Maehly's deflation of the other
+    roots (the simultaneous Ehrlich–Aberth correction N / (1 − N Σ_{i≠k} 1/(x_k − x_i)), N =
+    Δ/Δ', with the current iterates, the double zero root and ``others`` as the known roots):
+    a step that leaves the current bracket is replaced by bisection, and the bracket shrinks on
+    the sign of Δ at every iterate, so convergence is guaranteed. NaN where the ends show no
+    sign change.
     """
     lo, hi = lo.astype(float), hi.astype(float)
     ends = model.scaled_determinant_nd(np.concatenate([lo, hi]))
@@ -514,28 +552,70 @@ def _refine_roots(model: TransferModel, lo: FloatArray, hi: FloatArray) -> Float
     roots = np.full(lo.size, np.nan)
     active = np.flatnonzero(sign_lo * sign_hi < 0.0)
     x = 0.5 * (lo + hi)
+    fixed = np.concatenate([[0.0, 0.0], np.asarray(others if others is not None else [])])
     eps = np.finfo(float).eps
     for _ in range(200):
         if active.size == 0:
             break
         xa = x[active]
-        value, step = model.newton_step_nd(xa)
+        value, newton_step = model.newton_step_nd(xa)
         left = np.sign(value) == sign_lo[active]
         lo[active] = np.where(left, xa, lo[active])
         hi[active] = np.where(left, hi[active], xa)
         la, ha = lo[active], hi[active]
-        newton = xa - step
-        inside = np.isfinite(newton) & (newton > la) & (newton < ha)
-        x_new = np.where(inside, newton, 0.5 * (la + ha))
-        # Converged when the Newton correction is below round-off (tested before the
-        # bracket: a correction that no longer moves x must not trigger a bisection).
-        done = ((value == 0.0) | (np.abs(step) <= 2.0 * eps * xa)
-                | (np.abs(x_new - xa) <= 2.0 * eps * xa) | (ha - la <= 4.0 * eps * ha))
-        x_new = np.where(np.abs(step) <= 2.0 * eps * xa, newton, x_new)
+        # Deflation by every other root estimate (the iterates of all brackets, converged or
+        # not, and the fixed roots).
+        with np.errstate(divide="ignore", invalid="ignore"):
+            diff = xa[:, None] - x[None, :]
+            diff[np.arange(xa.size), active] = np.inf
+            pull = np.sum(1.0 / diff, axis=1) + np.sum(1.0 / (xa[:, None] - fixed[None, :]),
+                                                       axis=1)
+            step = newton_step / (1.0 - newton_step * pull)
+        step = np.where(np.isfinite(step), step, newton_step)
+        candidate = xa - step
+        inside = np.isfinite(candidate) & (candidate > la) & (candidate < ha)
+        x_new = np.where(inside, candidate, 0.5 * (la + ha))
+        small = inside & (np.abs(step) <= _ACCEPT_STEP * xa)
+        # Converged when the correction is below round-off or accepted as tiny (tested before
+        # the bracket: a correction that no longer moves x must not trigger a bisection).
+        done = ((value == 0.0) | small | (np.abs(step) <= 2.0 * eps * xa)
+                | (ha - la <= 4.0 * eps * ha))
+        x_new = np.where(np.abs(step) <= 2.0 * eps * xa, candidate, x_new)
         x[active] = np.where(value == 0.0, xa, x_new)
         roots[active[done]] = x[active[done]]
         active = active[~done]
     return roots
+
+
+#: Roots closer than this (relative) to a neighbour are polished with the count: Δ loses
+#: about eps/gap of relative accuracy there, the symmetric eigenvalue count does not.
+_CLOSE_GAP = 1e-6
+
+
+def _polish_close_roots(model: TransferModel, roots: FloatArray, a: FloatArray, b: FloatArray,
+                        ca: NDArray[np.int64], single: NDArray[np.bool_]) -> None:
+    """Re-locate, in place, the single roots that have a close neighbour by count bisection."""
+    order = np.argsort(roots)
+    sorted_roots = roots[order]
+    if sorted_roots.size < 2:
+        return
+    gap = np.diff(sorted_roots) / sorted_roots[1:]
+    near = np.zeros(roots.size, dtype=bool)
+    near[order[:-1]] |= gap < _CLOSE_GAP
+    near[order[1:]] |= gap < _CLOSE_GAP
+    near &= single
+    if not np.any(near):
+        return
+    idx = np.flatnonzero(near)
+    # Start from a tight bracket around the Δ root when the count confirms it, else the
+    # isolation interval.
+    lo = np.maximum(a[idx], roots[idx] * (1.0 - 1e-7))
+    hi = np.minimum(b[idx], roots[idx] * (1.0 + 1e-7))
+    counts = model.count_below_nd(np.concatenate([lo, hi]))
+    good = (counts[:idx.size] == ca[idx]) & (counts[idx.size:] == ca[idx] + 1)
+    lo = np.where(good, lo, a[idx])
+    hi = np.where(good, hi, b[idx])
+    roots[idx] = _bisect_on_count(model, lo, hi, ca[idx])
 
 
 def _isolate(model: TransferModel, target: int) -> tuple[FloatArray, FloatArray, NDArray[np.int64],
@@ -638,7 +718,8 @@ def elastic_modes(structure: StructureLike, count: int,
                              "free-free beam has at most two independent start states")
     roots = np.empty(a.size)
     # Single roots: refine on the sign change of the scaled determinant.
-    refined = _refine_roots(model, a[single], b[single])
+    refined = _refine_roots(model, a[single], b[single],
+                            others=0.5 * (a[~single] + b[~single]))
     # No usable sign change (two roots closer than the determinant's round-off, or a failed
     # refinement): the count alone still pins the root down, by bisection.
     fallback = np.isnan(refined)
@@ -646,6 +727,7 @@ def elastic_modes(structure: StructureLike, count: int,
         refined[fallback] = _bisect_on_count(model, a[single][fallback], b[single][fallback],
                                              ca[single][fallback])
     roots[single] = refined
+    _polish_close_roots(model, roots, a, b, ca, single)
     roots[~single] = 0.5 * (a[~single] + b[~single])
     # Expand to one entry per eigenvalue number and check the numbering is complete.
     numbers = np.concatenate([np.arange(lo, hi) for lo, hi in zip(ca, cb, strict=True)])
@@ -661,8 +743,7 @@ def elastic_modes(structure: StructureLike, count: int,
     pairs = np.unique(owner[is_pair])
     parts = [states_single]
     if pairs.size:
-        pair_states = model.mode_states_nd(roots[pairs], pair=True)
-        parts.append(_mass_orthogonalise_pairs(pair_states, structure, pairs.size))
+        parts.append(model.mode_states_nd(roots[pairs], pair=True))
     states = ModeStates(*(np.concatenate(group)
                           for group in zip(*(part.arrays() for part in parts), strict=True)))
     s_all = np.concatenate([roots[owner[~is_pair]], np.tile(roots[pairs], 2)])
@@ -671,6 +752,7 @@ def elastic_modes(structure: StructureLike, count: int,
     order = np.argsort(s_all, kind="stable")
     # The pairs were stacked [first shapes…, second shapes…]: re-interleave by frequency.
     states = ModeStates(*(values[order] for values in states.arrays()))
+    states = _separate_clusters(states, s_all[order], structure)
     if np.any(~(states.residual < _RESIDUAL_LIMIT)):
         worst = float(np.nanmax(states.residual))
         raise RootCountError(f"a mode shape misses the free-end condition (residual {worst:.2e})")
@@ -681,21 +763,42 @@ def elastic_modes(structure: StructureLike, count: int,
     return ElasticModes(omega, states, double[order])
 
 
-def _mass_orthogonalise_pairs(states: ModeStates, structure: StructureLike,
-                              n_pairs: int) -> ModeStates:
-    """Make the two shapes of each double root mass-orthogonal (Gram–Schmidt in Σ m y y + J ψ ψ)."""
+#: Roots closer than this (relative) are treated as one cluster: each shape alone is only
+#: accurate to about eps/gap within the cluster's plane, so the plane is rotated by
+#: Rayleigh–Ritz into mass- and stiffness-orthogonal shapes.
+_CLUSTER_GAP = 1e-6
+
+
+def _separate_clusters(states: ModeStates, s_sorted: FloatArray,
+                       structure: StructureLike) -> ModeStates:
+    """Rayleigh–Ritz within each cluster of close roots (ascending ``s_sorted``).
+
+    Mass products Σ m y y + J ψ ψ; stiffness products are the strain energy ∫ M_a M_b / EI dx,
+    exact from the TMM states since M is linear along each massless span (slope V).
+    """
+    if s_sorted.size < 2:
+        return states
+    gaps = np.diff(s_sorted) / s_sorted[1:]
+    breaks = np.flatnonzero(gaps >= _CLUSTER_GAP) + 1
+    groups = [g for g in np.split(np.arange(s_sorted.size), breaks) if g.size > 1]
+    if not groups:
+        return states
     mass = np.asarray(structure.mass, dtype=float)
     inertia = np.asarray(structure.rotary_inertia, dtype=float)
+    spans = np.diff(np.asarray(structure.x, dtype=float))
+    rigidity = np.asarray(structure.flexural_rigidity, dtype=float)
     fields = [f.copy() for f in states.arrays()]
-    for p in range(n_pairs):
-        first, second = p, p + n_pairs
-
-        def inner(i: int, k: int) -> float:
-            return float(np.sum(mass * fields[0][i] * fields[0][k])
-                         + np.sum(inertia * fields[1][i] * fields[1][k]))
-
-        ratio = inner(second, first) / inner(first, first)
+    y, psi, moment, shear = fields[:4]
+    for g in groups:
+        b_mat = (y[g] * mass) @ y[g].T + (psi[g] * inertia) @ psi[g].T
+        m0, v0 = moment[g][:, :-1], shear[g][:, :-1]
+        weight = spans / rigidity
+        a_mat = ((m0 * weight) @ m0.T + (m0 * weight * spans / 2) @ v0.T
+                 + (v0 * weight * spans / 2) @ m0.T + (v0 * weight * spans**2 / 3) @ v0.T)
+        a_mat = 0.5 * (a_mat + a_mat.T)
+        b_mat = 0.5 * (b_mat + b_mat.T)
+        _, rotation = scipy.linalg.eigh(a_mat, b_mat)
         for f in fields[:4]:
-            f[second] = f[second] - ratio * f[first]
-        fields[4][second] = max(fields[4][second], fields[4][first])
+            f[g] = rotation.T @ f[g]
+        fields[4][g] = np.max(fields[4][g])
     return ModeStates(*fields)
