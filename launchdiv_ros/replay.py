@@ -17,7 +17,7 @@ import math
 import os
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -112,6 +112,8 @@ def replay_bag(
     linger_s: float = 0.0,
     stop: threading.Event | None = None,
     on_ready: Callable[[dict[str, QosProfile]], None] | None = None,
+    wait_for_topics: Sequence[str] = (),
+    wait_timeout_s: float = 10.0,
 ) -> ReplayStats:
     """Republish every topic of ``bag``; returns when done (or when ``stop`` is set).
 
@@ -123,6 +125,8 @@ def replay_bag(
         linger_s: keep the publishers alive after the end, s (latched topics stay available).
         stop: set it to end the replay early.
         on_ready: called with topic -> offered QoS once the publishers exist.
+        wait_for_topics: before starting, wait (at most ``wait_timeout_s``) until each of these
+            topics has a matched subscriber (DDS discovery of a new process can take seconds).
 
     rclpy must be initialised by the caller (the CLI does it); a private node is created.
     """
@@ -130,7 +134,12 @@ def replay_bag(
     reader = BagReader(bag)
     if not reader.topics:
         raise BagError(f"bag = '{bag}': holds no topics")
+    for topic in wait_for_topics:
+        if topic not in reader.topics:
+            known = sorted(reader.topics)
+            raise InputError(f"wait_for_topics: {topic!r} is not in the bag {known}")
     stop = stop or threading.Event()
+    from rclpy.duration import Duration
     from rclpy.node import Node
 
     node = Node(NODE_NAME)
@@ -144,6 +153,16 @@ def replay_bag(
         }
         if on_ready is not None:
             on_ready(profiles)
+        deadline = time.monotonic() + float(wait_timeout_s)
+        while any(publishers[t].get_subscription_count() == 0 for t in wait_for_topics):
+            if time.monotonic() > deadline:
+                missing = [t for t in wait_for_topics if not publishers[t].get_subscription_count()]
+                raise InputError(
+                    f"wait_for_topics: no subscriber on {missing} after {wait_timeout_s:g} s"
+                )
+            if stop.wait(0.02):
+                stats.interrupted = True
+                return stats
         if stop.wait(max(0.0, float(start_delay_s))):
             stats.interrupted = True
             return stats
@@ -166,6 +185,9 @@ def replay_bag(
             stats.passes += 1
             if not loop or stop.is_set():
                 break
+        for publisher in publishers.values():
+            # reliable delivery of the tail before lingering or leaving
+            publisher.wait_for_all_acked(Duration(seconds=2.0))
         if linger_s > 0.0 and stop.wait(linger_s):
             stats.interrupted = True
         return stats

@@ -70,18 +70,28 @@ class RosSession:
     context: Any
     node: Any
     executor: Any
+    errors: list[BaseException] = field(default_factory=list)
     _thread: threading.Thread | None = None
+    _stop: threading.Event = field(default_factory=threading.Event)
 
     def spin_in_background(self) -> None:
+        """Spin the executor in a thread until the session ends; callback errors are kept."""
+
         def spin() -> None:
-            while self.context.ok():
+            while not self._stop.is_set() and self.context.ok():
                 try:
                     self.executor.spin_once(timeout_sec=0.02)
-                except Exception:  # context shut down under us at the end of the test
+                except Exception as err:  # kept for the test to report
+                    self.errors.append(err)
                     return
 
         self._thread = threading.Thread(target=spin, daemon=True)
         self._thread.start()
+
+    def stop_spinning(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=2.0)
 
 
 @contextmanager
@@ -103,11 +113,10 @@ def ros_session(name: str = "bag_test") -> Iterator[RosSession]:
     try:
         yield session
     finally:
+        session.stop_spinning()
         executor.shutdown(timeout_sec=1.0)
         node.destroy_node()
         rclpy.try_shutdown(context=context)
-        if session._thread is not None:
-            session._thread.join(timeout=2.0)
 
 
 @dataclass

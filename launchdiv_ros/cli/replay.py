@@ -26,6 +26,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="wait S seconds after creating the publishers (subscribers match)")
     p.add_argument("--linger", type=float, default=2.0, metavar="S",
                    help="keep latched topics available S seconds after the end (default 2)")
+    p.add_argument("--wait-for", action="append", default=[], metavar="TOPIC",
+                   help="before starting, wait until TOPIC has a subscriber (repeatable)")
+    p.add_argument("--wait-timeout", type=float, default=10.0, metavar="S",
+                   help="longest wait for --wait-for subscribers, s (default 10; exit 2 after)")
     add_json_flag(p)
     p.set_defaults(handler=run)
 
@@ -37,10 +41,11 @@ def run(args: argparse.Namespace) -> int:
 
     rosenv.prepare()
     check_rate(args.rate)
-    for name in ("delay", "linger"):
+    for name in ("delay", "linger", "wait_timeout"):
         value = getattr(args, name)
         if not value >= 0.0:
-            raise InputError(f"--{name} = {value!r}: must be >= 0 s")
+            flag = name.replace("_", "-")
+            raise InputError(f"--{flag} = {value!r}: must be >= 0 s")
     import rclpy
     from rclpy.signals import SignalHandlerOptions
 
@@ -61,7 +66,8 @@ def run(args: argparse.Namespace) -> int:
 
     try:
         stats = replay_bag(args.bag, rate=args.rate, loop=args.loop, start_delay_s=args.delay,
-                           linger_s=args.linger, stop=stop, on_ready=announce)
+                           linger_s=args.linger, stop=stop, on_ready=announce,
+                           wait_for_topics=args.wait_for, wait_timeout_s=args.wait_timeout)
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)
