@@ -28,12 +28,22 @@ structural_response_node:
     reference_lambda: 8000.0   # operating λ_ref, N, for the margin
     method: held           # held (the paper's held loads) or exact (matrix exponential)
     real_time_factor: 0.0  # 0 = as fast as possible, 1 = wall-clock pace: 0 … 1000
+    alpha_study_deg: [1.0, 2.0, 5.0]   # α-study runs (Fig. 5), deg, at the λ nearest λ_ref
     autostart: false       # start a sweep once the inputs are in (else call ~/start)
     wait_for_subscribers: 0   # a sweep starts once this many readers match state and run_info
 
 divergence_monitor_node:
   ros__parameters:
     stale_timeout: 2.0     # s without samples before a run (and its sweep) is STALE: 0.01 … 3600
+
+viz_node:
+  ros__parameters:
+    config: ""             # vehicle YAML (read-only)
+    resolution: default    # panel mesh preset of the surface view (read-only)
+    mach: 0.3              # Mach number of the Cp view: 0 … 0.95
+    alpha_deg: 5.0         # incidence of the Cp view, deg: −20 … 20
+    exaggeration: 50.0     # display scale of the deflection on the deformed axis
+    decimation: 1          # publish the deformed axis every n-th state sample
 
 recorder:
   ros__parameters:

@@ -37,6 +37,7 @@ COMPUTE_NODES: tuple[tuple[str, str, str], ...] = (
     ("modal_basis_node", "modal_basis_node", "ModalBasisNode"),
     ("structural_response_node", "structural_response_node", "StructuralResponseNode"),
     ("divergence_monitor_node", "divergence_monitor_node", "DivergenceMonitorNode"),
+    ("viz_node", "viz_node", "VizNode"),  # issue 7: 3D markers (Cp surface, deformed axis)
 )
 RECORDER = ("recorder", "recorder_node", "RecorderNode")
 RECORDER_OUT_PARAMETER = "out_dir"
@@ -75,7 +76,7 @@ def graph_parameters(
     The response node autostarts once the monitor (and the recorder, when recording) are
     matched on its topics, so neither misses a sample.
     """
-    readers = 1 if out_dir is None else 2
+    readers = (1 if out_dir is None else 2) + 1  # + viz_node (state and run_info)
     parameters: dict[str, dict[str, Any]] = {
         "panel_loads_node": {"config": config, "resolution": resolution},
         "modal_basis_node": {"config": config},
@@ -88,6 +89,7 @@ def graph_parameters(
             "wait_for_subscribers": readers,
         },
         "divergence_monitor_node": {"stale_timeout": stale_timeout},
+        "viz_node": {"config": config, "resolution": resolution},
     }
     if out_dir is not None:
         parameters[RECORDER[0]] = {RECORDER_OUT_PARAMETER: str(out_dir)}

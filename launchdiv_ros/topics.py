@@ -199,6 +199,8 @@ STRUCTURE = "/launchdiv/vehicle/structure"  # latched, published by modal_basis_
 VIZ_SURFACE = "/launchdiv/viz/surface"  # latched, viz_node: the mesh coloured by Cp
 VIZ_DEFORMATION = "/launchdiv/viz/deformation"  # viz_node: the deformed axis, every step
 MARKER_ARRAY = "visualization_msgs/msg/MarkerArray"
+# sweep_id of the α-study runs (one-run sweeps): <main sweep_id><ALPHA_STUDY_TAG><k>
+ALPHA_STUDY_TAG = "_alpha"
 STRUCTURE_DIMS: tuple[str, str] = (
     "station", "x_m,mass_kg,rotary_inertia_kg_m2,flexural_rigidity_aft_N_m2")
 AUX_TOPIC_TYPES: dict[str, str] = {

@@ -26,6 +26,7 @@ from launchdiv_ros.core.errors import InputError
 from launchdiv_ros.core.vehicle import load_vehicle
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
+SURFACE_WAIT_S = 30.0  # longest wait for /launchdiv/viz/surface after the verdict, s
 
 
 def register(subparsers: Any) -> None:
@@ -52,6 +53,11 @@ def register(subparsers: Any) -> None:
     p.add_argument("--timeout", type=float, default=600.0, metavar="S",
                    help="give up after this many seconds (default 600)")
     p.add_argument("--json", action="store_true", help="print one JSON document")
+    p.add_argument("--no-report", action="store_true",
+                   help="do not write <out>/report/ (report.md and the figures) from the bag")
+    from launchdiv_ros.foxglove_bridge import add_arguments as add_foxglove_arguments
+
+    add_foxglove_arguments(p)
     p.set_defaults(handler=run)
 
 
@@ -96,6 +102,14 @@ class Supervisor:
         self.node.create_subscription(
             DiagnosticArray, topics.STATUS, self._on_status, topics.qos_profile(topics.STATUS)
         )
+        from visualization_msgs.msg import MarkerArray
+
+        self.surface = False
+        self.node.create_subscription(MarkerArray, topics.VIZ_SURFACE, self._on_surface,
+                                      topics.qos_profile(topics.VIZ_SURFACE))
+
+    def _on_surface(self, msg: Any) -> None:
+        self.surface = True
 
     def _on_status(self, msg: Any) -> None:
         try:
@@ -106,7 +120,11 @@ class Supervisor:
     @property
     def final(self) -> messages.SweepVerdict | None:
         status = self.latest
-        if status is not None and (status.complete or status.state == topics.SWEEP_STALE):
+        if status is not None and status.state == topics.SWEEP_STALE:
+            return status
+        # the α-study runs are one-run sweeps recorded before the λ sweep: not the end
+        if status is not None and status.complete and \
+                topics.ALPHA_STUDY_TAG not in status.sweep_id:
             return status
         return None
 
@@ -144,11 +162,23 @@ def run(args: argparse.Namespace) -> int:
     executor.add_node(supervisor.node)
     code = EXIT_OK
     failure = ""
+    from launchdiv_ros.progress import Progress, progress_enabled
+
+    bar = Progress("λ sweep", enabled=progress_enabled(json_output=args.json), unit="run")
+    live = None
+    if args.foxglove is not None:
+        from launchdiv_ros.foxglove_bridge import LiveBridgeThread
+
+        live = LiveBridgeThread(host=args.host, port=args.foxglove)
+        print(f"launchdiv: run: foxglove on ws://{args.host}:{live.start()}", file=sys.stderr)
     try:
         nodes.start()
         deadline = started + args.timeout
         while supervisor.final is None:
             executor.spin_once(timeout_sec=0.05)
+            latest = supervisor.latest
+            if latest is not None and topics.ALPHA_STUDY_TAG not in latest.sweep_id:
+                bar(latest.runs_done, max(latest.run_count, 1))
             dead = nodes.dead()
             if dead:
                 failure = "; ".join(d.describe() for d in dead)
@@ -162,6 +192,10 @@ def run(args: argparse.Namespace) -> int:
                 failure = f"no final verdict within --timeout {args.timeout:g} s"
                 code = EXIT_FAILED
                 break
+        # The report draws Fig. 3 from the bag: give the viz node's panel solve time to land.
+        end = time.monotonic() + SURFACE_WAIT_S
+        while code == EXIT_OK and not supervisor.surface and time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.05)
         # The recorder must see the final status before it is stopped.
         end = time.monotonic() + 0.3
         while time.monotonic() < end:
@@ -170,7 +204,10 @@ def run(args: argparse.Namespace) -> int:
         code = EXIT_INTERRUPTED
         failure = "interrupted"
     finally:
+        bar.close()
         exits = nodes.stop()
+        if live is not None:
+            live.stop()
         executor.remove_node(supervisor.node)
         supervisor.node.destroy_node()
         rclpy.try_shutdown(context=context)
@@ -185,11 +222,23 @@ def run(args: argparse.Namespace) -> int:
         code = EXIT_FAILED
         failure = f"the recorder exited with code {recorder_code}: the bag may be incomplete"
     bag = bag_file(out_dir)
+    report_dir = None
+    if not args.no_report and bag.exists() and code != EXIT_INTERRUPTED:
+        from launchdiv_ros.report import write_bag_report
+
+        try:
+            report_dir = write_bag_report(out_dir, out_dir / "report").markdown
+        except Exception as err:  # the verdict stands without its report: say why
+            print(f"launchdiv: run: report not written: {type(err).__name__}: {err}",
+                  file=sys.stderr)
     document = _document(vehicle, final, out_dir, bag, wall, exits, failure, code)
+    document["report"] = None if report_dir is None else str(report_dir)
     if args.json:
         print(json.dumps(document, indent=2))
     else:
         _print_report(vehicle, final, out_dir, bag, wall, failure)
+        if report_dir is not None:
+            print(f"report: {report_dir}")
     if failure and args.json:
         print(f"launchdiv: run: {failure.splitlines()[0]}", file=sys.stderr)
     return code

@@ -23,7 +23,7 @@ import sys
 import threading
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from datetime import UTC, datetime
 from typing import Any
 
@@ -138,6 +138,11 @@ class StructuralResponseNode(Node):
         declare("real_time_factor", 0.0,
                 descriptor("0 = as fast as possible, 1 = wall-clock pace", kind=DOUBLE,
                            float_range=(0.0, 1000.0)))
+        # issue 7: the paper's Fig. 5 α study, recorded with the run (one-run sweeps, run first)
+        declare("alpha_study_deg", [float(a) for a in analysis.alpha_study_deg] or [0.0],
+                descriptor("α0 of the α-study runs, deg: each a one-run sweep at the swept λ "
+                           "nearest reference_lambda, before the λ sweep; 0 entries are skipped",
+                           kind=DOUBLE_ARRAY))
         declare("autostart", False,
                 descriptor("start a sweep as soon as the inputs are there", kind=BOOL))
         declare("wait_for_subscribers", 0,
@@ -303,8 +308,21 @@ class StructuralResponseNode(Node):
             self._autostart_pending = False
             self.get_logger().info(f"autostart: {message}")
 
+    def _alpha_study(self, plan: SweepPlan) -> list[SweepPlan]:
+        """One-run sweeps at λ nearest λ_ref for each α of alpha_study_deg but the sweep's."""
+        lam = min(plan.lambda_values, key=lambda v: abs(v - plan.reference_lambda))
+        alphas = [float(a) for a in self.get_parameter("alpha_study_deg").value]
+        return [replace(plan, sweep_id=f"{plan.sweep_id}{topics.ALPHA_STUDY_TAG}{k + 1}",
+                        lambda_values=(lam,), alpha_deg=a)
+                for k, a in enumerate(alphas)
+                if a != plan.alpha_deg and math.isfinite(a) and a != 0.0 and abs(a) <= 20.0]
+
     def _run_sweep(self, plan: SweepPlan, basis: Any, loads: Any, operators: Any) -> None:
         try:
+            for study in self._alpha_study(plan):
+                if self._stop.is_set():
+                    return
+                self._run_one(study, 0, study.lambda_values[0], basis, loads, operators)
             for index, lam in enumerate(plan.lambda_values):
                 if self._stop.is_set():
                     return

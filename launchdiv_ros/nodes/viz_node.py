@@ -7,7 +7,8 @@ Publishes
   (x_j, 0, ``exaggeration``·y_j) of the run in progress, stamped with the simulation time.
 
 Subscribes ``/launchdiv/structure/modes`` and ``/launchdiv/aero/loads`` for the station
-positions x_j (m) and ``/launchdiv/response/state`` for the deflections y_j (m).
+positions x_j (m), ``/launchdiv/response/state`` for the deflections y_j (m) and
+``/launchdiv/response/run_info`` (so a sweep that waits for its readers waits for this one).
 
 Parameters: ``config`` (vehicle YAML, read-only; empty = the sample), ``resolution`` (mesh
 preset, read-only: coarse, default, fine), ``mach`` (0 … 0.95), ``alpha_deg`` (−20 … 20, the
@@ -23,6 +24,7 @@ import threading
 from collections.abc import Sequence
 from typing import Any
 
+from diagnostic_msgs.msg import DiagnosticStatus
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
@@ -67,7 +69,7 @@ class VizNode(Node):
                                      kind=STRING, read_only=True)).value
         self.vehicle = load_vehicle(vehicle_path(config))
         self.resolution = self.declare_parameter(
-            "resolution", "coarse",
+            "resolution", "default",
             descriptor("panel mesh preset of the surface view", kind=STRING, read_only=True,
                        constraints="one of " + ", ".join(RESOLUTIONS))).value
         if self.resolution not in RESOLUTIONS:
@@ -99,6 +101,10 @@ class VizNode(Node):
                                  topics.qos_profile(topics.LOADS))
         self.create_subscription(JointState, topics.STATE, self._on_state,
                                  topics.qos_profile(topics.STATE))
+        # run starts: the sweep waits for its readers on run_info and state, this node included
+        self.runs_seen = 0
+        self.create_subscription(DiagnosticStatus, topics.RUN_INFO, self._on_run_info,
+                                 topics.qos_profile(topics.RUN_INFO))
         self.add_on_set_parameters_callback(self._validate)
         self.add_post_set_parameters_callback(self._apply)
         self._solve_surface()
@@ -155,6 +161,9 @@ class VizNode(Node):
             self.get_logger().warning(f"{topics.LOADS}: skipped ({err})")
             return
         self._set_stations(loads.stations_x)
+
+    def _on_run_info(self, msg: DiagnosticStatus) -> None:
+        self.runs_seen += 1
 
     def _on_state(self, msg: JointState) -> None:
         self._count += 1
