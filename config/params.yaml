@@ -28,6 +28,7 @@ structural_response_node:
     reference_lambda: 8000.0   # operating λ_ref, N, for the margin
     method: held           # held (the paper's held loads) or exact (matrix exponential)
     real_time_factor: 0.0  # 0 = as fast as possible, 1 = wall-clock pace: 0 … 1000
+    alpha_study: false     # also run the α study (one-run sweeps before the λ sweep)
     alpha_study_deg: [1.0, 2.0, 5.0]   # α-study runs (Fig. 5), deg, at the λ nearest λ_ref
     autostart: false       # start a sweep once the inputs are in (else call ~/start)
     wait_for_subscribers: 0   # a sweep starts once this many readers match state and run_info

@@ -86,6 +86,7 @@ def graph_parameters(
             "alpha_deg": None if alpha_deg is None else float(alpha_deg),
             "real_time_factor": float(real_time_factor),
             "autostart": True,
+            "alpha_study": True,  # the report's Fig. 5 from the bag
             "wait_for_subscribers": readers,
         },
         "divergence_monitor_node": {"stale_timeout": stale_timeout},

@@ -139,9 +139,11 @@ class StructuralResponseNode(Node):
                 descriptor("0 = as fast as possible, 1 = wall-clock pace", kind=DOUBLE,
                            float_range=(0.0, 1000.0)))
         # issue 7: the paper's Fig. 5 α study, recorded with the run (one-run sweeps, run first)
+        declare("alpha_study", False,
+                descriptor("also run the α study: one-run sweeps before the λ sweep", kind=BOOL))
         declare("alpha_study_deg", [float(a) for a in analysis.alpha_study_deg] or [0.0],
-                descriptor("α0 of the α-study runs, deg: each a one-run sweep at the swept λ "
-                           "nearest reference_lambda, before the λ sweep; 0 entries are skipped",
+                descriptor("α0 of the α-study runs, deg, each at the swept λ nearest "
+                           "reference_lambda (the sweep's own α0 and 0 are skipped)",
                            kind=DOUBLE_ARRAY))
         declare("autostart", False,
                 descriptor("start a sweep as soon as the inputs are there", kind=BOOL))
@@ -311,6 +313,8 @@ class StructuralResponseNode(Node):
     def _alpha_study(self, plan: SweepPlan) -> list[SweepPlan]:
         """One-run sweeps at λ nearest λ_ref for each α of alpha_study_deg but the sweep's."""
         lam = min(plan.lambda_values, key=lambda v: abs(v - plan.reference_lambda))
+        if not self.get_parameter("alpha_study").value:
+            return []
         alphas = [float(a) for a in self.get_parameter("alpha_study_deg").value]
         return [replace(plan, sweep_id=f"{plan.sweep_id}{topics.ALPHA_STUDY_TAG}{k + 1}",
                         lambda_values=(lam,), alpha_deg=a)
