@@ -2,7 +2,7 @@
 
 No ROS runtime: the bag is read and decoded with mcap + mcap-ros2-support. For every run
 announced on RUN_INFO, the samples on STATE whose ``header.frame_id`` is its run_id give the
-local-incidence history α_j(t) (rad, t in s since the gust); the core's
+local-incidence history α_j(t) (rad; t = i·Δt s since the gust, i from the stamp); the core's
 :func:`~launchdiv_ros.core.divergence.slope_criterion` gives Δφ (rad) at the run's compare time
 and :func:`~launchdiv_ros.core.divergence.interpolate_lambda_div` gives λ_div (N) per sweep.
 They are compared with the monitor's last recorded verdicts on STATUS:
@@ -38,6 +38,8 @@ from launchdiv_ros.core.errors import BagError, InputError
 # The tolerances only absorb a monitor that formats or accumulates differently.
 DEFAULT_ATOL_RAD = 1e-12
 DEFAULT_RTOL = 1e-9
+# A stamp is on the step grid when within this fraction of Δt of i·Δt (the monitor's rule).
+GRID_TOLERANCE = 1e-3
 
 
 @dataclass(frozen=True)
@@ -136,6 +138,19 @@ class _Recorded:
     notes: list[str] = field(default_factory=list)
 
 
+def _grid_time(stamp_s: float, info: messages.RunInfo) -> float | None:
+    """t = i·Δt for a stamp on the run's step grid (None when off it).
+
+    The stepper computes its times as i·Δt and the stamp carries them rounded to the ns; the
+    monitor maps a stamp back to i·Δt, and so does this module, so both feed the criterion the
+    same floats.
+    """
+    index = round(stamp_s / info.time_step_s)
+    if abs(stamp_s - index * info.time_step_s) > GRID_TOLERANCE * info.time_step_s:
+        return None
+    return index * info.time_step_s
+
+
 def _collect(reader: BagReader) -> _Recorded:
     recorded = _Recorded()
     wanted = [topics.RUN_INFO, topics.STATE, topics.STATUS]
@@ -155,7 +170,15 @@ def _collect(reader: BagReader) -> _Recorded:
                 if run_id not in recorded.times:
                     recorded.notes.append(f"state sample of unannounced run {run_id!r} skipped")
                     continue
-                recorded.times[run_id].append(messages.state_time(msg))
+                time_s = _grid_time(messages.state_time(msg), recorded.infos[run_id])
+                history = recorded.times[run_id]
+                if time_s is None or (history and time_s <= history[-1]):
+                    recorded.notes.append(
+                        f"{run_id} sample at {messages.state_time(msg)!r} s off the step grid, "
+                        "repeated or late: skipped"
+                    )
+                    continue
+                history.append(time_s)
                 recorded.rows[run_id].append(messages.state_incidence(msg))
             else:
                 sweep = messages.sweep_from_message(msg)

@@ -195,7 +195,8 @@ class SyntheticSweep:
         return np.linspace(0.5, 1.5, self.stations)
 
     def history(self, lam: float) -> tuple[np.ndarray, np.ndarray]:
-        t = np.arange(0, round(self.end_time_s / self.time_step_s) + 1) * self.time_step_s
+        t = np.array([i * self.time_step_s
+                      for i in range(round(self.end_time_s / self.time_step_s) + 1)])  # fmt: skip
         alpha0 = math.radians(self.alpha_deg)
         alpha = alpha0 + np.outer(t, self.slopes()) * self.k * (lam - self.lambda0)
         return t, alpha
@@ -250,17 +251,17 @@ def write_synthetic_sweep(
         t, alpha = sweep.history(lam)
         cut = (drop_after_s or {}).get(info.run_id)
         zeros = np.zeros(sweep.stations)
-        seen: list[float] = []  # the times a monitor sees: the stamps (ns resolution)
+        sent = 0
         for ti, row in zip(t, alpha, strict=True):
             if cut is not None and ti > cut:
                 break
-            msg = messages.state_to_message(info.run_id, ti, zeros, zeros, row, names)
-            seen.append(messages.state_time(msg))
-            put(topics.STATE, msg)
+            put(topics.STATE, messages.state_to_message(info.run_id, ti, zeros, zeros, row, names))
+            sent += 1
         if cut is not None:
-            verdicts.append(messages.RunVerdict.stale(info, len(seen), 0))
+            verdicts.append(messages.RunVerdict.stale(info, sent, 0))
         else:
-            criterion = slope_criterion(np.array(seen), alpha, info.alpha0_rad, info.compare_time_s)
+            # the monitor's times: t = i·Δt (the stamp, mapped back to the step grid)
+            criterion = slope_criterion(t, alpha, info.alpha0_rad, info.compare_time_s)
             verdicts.append(messages.RunVerdict.from_criterion(info, criterion, t.size, 0))
             runs.append(SweepRun(lam, criterion))
         lambda_div = interpolate_lambda_div(runs)

@@ -212,8 +212,11 @@ class RecorderNode(Node):
             self._record(topic, data, info)
             subscription = holder["subscription"]
             for _ in range(DRAIN_LIMIT):
-                with subscription.handle:
-                    taken = subscription.handle.take_message(subscription.msg_type, True)
+                try:
+                    with subscription.handle:
+                        taken = subscription.handle.take_message(subscription.msg_type, True)
+                except RuntimeError:
+                    return  # the context is shutting down
                 if taken is None:
                     break
                 self._record(topic, taken[0], taken[1])
