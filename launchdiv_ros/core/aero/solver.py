@@ -57,8 +57,9 @@ def pressure_coefficient_isentropic(speed_squared: FloatArray, mach: float) -> F
     if mach == 0.0:
         return 1.0 - q2
     m2 = mach * mach
-    base = 1.0 + 0.5 * (GAMMA - 1.0) * m2 * (1.0 - q2)
-    return 2.0 / (GAMMA * m2) * (np.maximum(base, 0.0) ** (GAMMA / (GAMMA - 1.0)) - 1.0)
+    # base^k − 1 via expm1/log1p: exact to round-off even as M → 0 (no cancellation).
+    delta = np.maximum(0.5 * (GAMMA - 1.0) * m2 * (1.0 - q2), -1.0 + 1e-300)
+    return 2.0 / (GAMMA * m2) * np.expm1(GAMMA / (GAMMA - 1.0) * np.log1p(delta))
 
 
 def isentropic_slope(speed_squared: FloatArray, mach: float) -> FloatArray:
@@ -269,47 +270,93 @@ def _assemble(mesh: Any, rows: IntArray, base_model: str) -> tuple[FloatArray, F
     return matrix, rhs
 
 
-def _adjacent_pairs(mesh: Any) -> tuple[IntArray, IntArray]:
-    """Pairs (i, j) of panels sharing a vertex on the same smooth face (normals within 60°)."""
-    v = mesh.vertices
+@dataclass(frozen=True, eq=False)
+class Neighbours:
+    """Edge neighbours for the surface gradient: pairs (i, j) and the in-surface offset
+    ``offset`` (K, 3) from centroid i to centroid j, unfolded across the shared edge into the
+    tangent plane of panel i (so a fin's rounded leading edge gets a central difference)."""
+
+    i: IntArray
+    j: IntArray
+    offset: FloatArray
+
+
+def edge_neighbours(mesh: Any) -> Neighbours:
+    """Panels sharing an edge, except across a shedding edge (fin trailing edge, base rim),
+    across a change of component (fin–body junction, body–base) and across a fold sharper
+    than 150° (a cusp; the unfolded distance means nothing there)."""
+    v = np.asarray(mesh.vertices)
     scale = np.max(np.abs(v)) + 1e-300
     _, welded = np.unique(np.round(v / (1e-9 * scale)).astype(np.int64), axis=0,
                           return_inverse=True)
     welded = welded.ravel()
-    n = mesh.panels.shape[0]
-    ids = welded[mesh.panels]
-    rows = np.repeat(np.arange(n), 4)
-    incidence = scipy.sparse.csr_matrix((np.ones(rows.size), (rows, ids.ravel())),
-                                        shape=(n, int(welded.max()) + 1))
-    incidence.data[:] = 1.0
-    incidence.sum_duplicates()
-    incidence.data[:] = 1.0
-    adjacency = (incidence @ incidence.T).tocoo()
-    i, j = adjacency.row, adjacency.col
-    keep = (i != j) & (np.einsum("pk,pk->p", mesh.normals[i], mesh.normals[j]) > 0.5)
-    return i[keep].astype(np.int64), j[keep].astype(np.int64)
+    panels = np.asarray(mesh.panels, dtype=np.int64)
+    start = welded[panels]
+    end = np.roll(start, -1, axis=1)
+    raw_start, raw_end = panels, np.roll(panels, -1, axis=1)
+    real = start != end
+    owner = np.broadcast_to(np.arange(panels.shape[0])[:, None], panels.shape)[real]
+    lo = np.minimum(start, end)[real]
+    hi = np.maximum(start, end)[real]
+    pa, pb = raw_start[real], raw_end[real]
+    count = int(welded.max()) + 1
+    key = lo * count + hi
+    order = np.argsort(key, kind="stable")
+    key, owner, pa, pb = key[order], owner[order], pa[order], pb[order]
+    pair = np.flatnonzero(key[1:] == key[:-1])
+    first, second = owner[pair], owner[pair + 1]
+    va, vb = v[pa[pair]], v[pb[pair]]
+    component = np.asarray(mesh.component)
+    keep = component[first] == component[second]
+    wake_edges = np.asarray(mesh.wake_edges, dtype=np.int64).reshape(-1, 2)
+    if wake_edges.size:
+        w = welded[wake_edges]
+        wake_keys = np.minimum(w[:, 0], w[:, 1]) * count + np.maximum(w[:, 0], w[:, 1])
+        keep &= ~np.isin(key[pair], wake_keys)
+    normals = np.asarray(mesh.normals)
+    keep &= np.einsum("pk,pk->p", normals[first], normals[second]) > -0.866
+    first, second, va, vb = first[keep], second[keep], va[keep], vb[keep]
+    i = np.r_[first, second]
+    j = np.r_[second, first]
+    va, vb = np.r_[va, va], np.r_[vb, vb]
+    centroids = np.asarray(mesh.centroids)
+    mid = 0.5 * (va + vb)
+    edge = vb - va
+    edge /= np.maximum(np.linalg.norm(edge, axis=1), 1e-300)[:, None]
+    to_edge = mid - centroids[i]
+    to_edge -= np.einsum("pk,pk->p", to_edge, normals[i])[:, None] * normals[i]
+    beyond = centroids[j] - mid
+    along = np.einsum("pk,pk->p", beyond, edge)
+    across = np.linalg.norm(beyond - along[:, None] * edge, axis=1)
+    outward = np.cross(normals[i], edge)
+    outward *= np.sign(np.einsum("pk,pk->p", outward, to_edge) + 1e-300)[:, None]
+    offset = to_edge + along[:, None] * edge + across[:, None] * outward
+    return Neighbours(i.astype(np.int64), j.astype(np.int64), offset)
 
 
 def surface_gradient(mesh: Any, values: FloatArray,
-                     pairs: tuple[IntArray, IntArray] | None = None) -> FloatArray:
+                     neighbours: Neighbours | None = None) -> FloatArray:
     """Tangential gradient (P, 3) of a panel-constant field by weighted least squares.
 
-    Neighbours are the panels sharing a vertex on the same smooth face; the fit is done in each
-    panel's tangent plane (weights 1/distance²), so it is central on a regular grid.
+    Fits Δvalue ≈ g·offset over the edge neighbours (weights 1/|offset|²) in each panel's
+    tangent plane: a central difference on a regular grid, one-sided at a trailing edge.
     """
-    i, j = _adjacent_pairs(mesh) if pairs is None else pairs
-    n = mesh.normals
-    d = mesh.centroids[j] - mesh.centroids[i]
-    d -= np.einsum("pk,pk->p", d, n[i])[:, None] * n[i]
+    nb = edge_neighbours(mesh) if neighbours is None else neighbours
+    i, j, d = nb.i, nb.j, nb.offset
+    n = np.asarray(mesh.normals)
     w = 1.0 / np.maximum(np.einsum("pk,pk->p", d, d), 1e-300)
     count = values.shape[0]
-    normal_matrix = np.zeros((count, 3, 3))
-    rhs = np.zeros((count, 3))
-    np.add.at(normal_matrix, i, w[:, None, None] * d[:, :, None] * d[:, None, :])
-    np.add.at(rhs, i, (w * (values[j] - values[i]))[:, None] * d)
-    # The normal direction is pinned to zero slope so the 3×3 system is regular.
+    outer = (w[:, None, None] * d[:, :, None] * d[:, None, :]).reshape(-1, 9)
+    normal_matrix = np.stack([np.bincount(i, weights=outer[:, k], minlength=count)
+                              for k in range(9)], axis=1).reshape(count, 3, 3)
+    weighted = (w * (values[j] - values[i]))[:, None] * d
+    rhs = np.stack([np.bincount(i, weights=weighted[:, k], minlength=count) for k in range(3)],
+                   axis=1)
+    # The normal direction is pinned to zero slope so the 3×3 system is regular; a panel with
+    # a single neighbour keeps the component along it only (the rest is 0).
     weight = np.trace(normal_matrix, axis1=1, axis2=2)[:, None, None] + 1e-300
     normal_matrix += weight * n[:, :, None] * n[:, None, :]
+    normal_matrix += 1e-9 * weight * np.eye(3)
     return np.linalg.solve(normal_matrix, rhs[:, :, None])[:, :, 0]
 
 
@@ -359,6 +406,15 @@ def unit_solution(mesh: Any, mach: float, *, use_symmetry: bool = True,
     if reps is not None:
         mirror = np.asarray(solved_mesh.mirror_index, dtype=np.int64)[reps]
         matrix = matrix[:, reps] + np.where(mirror != reps, 1.0, 0.0) * matrix[:, mirror]
+    if base_model == BASE_STREAM_TUBE:
+        # The dead-air region aft of the base continues the body's interior: μ_base = 0, so
+        # the rim wake carries μ_side (Kutta with μ_lower = 0). Left free, a constant μ on the
+        # base plus −μ on the tube is a null mode of the Dirichlet system (it induces nothing
+        # inside the body), and the solve is ill-conditioned.
+        pinned = np.flatnonzero(np.asarray(solved_mesh.component)[rows] == BASE_COMPONENT)
+        matrix[pinned, :] = 0.0
+        matrix[pinned, pinned] = 1.0
+        rhs[pinned, :] = 0.0
     t1 = time.perf_counter()
     try:
         factors = scipy.linalg.lu_factor(matrix, overwrite_a=True, check_finite=False)
@@ -372,11 +428,11 @@ def unit_solution(mesh: Any, mach: float, *, use_symmetry: bool = True,
         mu = np.empty((n, 2))
         mu[reps] = reduced
         mu[np.asarray(solved_mesh.mirror_index)[reps]] = reduced
-    pairs = _adjacent_pairs(solved_mesh)
+    neighbours = edge_neighbours(solved_mesh)
     sigma_prime = _panel_sigma(solved_mesh, base_model)
     pert = []
     for k in range(2):
-        grad = surface_gradient(solved_mesh, mu[:, k], pairs)
+        grad = surface_gradient(solved_mesh, mu[:, k], neighbours)
         pert.append(grad + sigma_prime[:, k, None] * solved_mesh.normals)
     to_physical = np.array([1.0 / beta**2, 1.0 / beta, 1.0 / beta])
     # The stretched cross-flow problem is driven by β·U_z (see the module docstring).

@@ -1,0 +1,221 @@
+"""Panel-method loads against slender-body theory, Barrowman and the Göthert rule.
+
+Coarse meshes only. Tolerances are stated per check, from the measured values (quoted).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import pytest
+
+from launchdiv_ros.core.aero import sectional_slopes, solve_flow, station_loads, vehicle_mesh
+from launchdiv_ros.core.aero.barrowman import fin_set
+from launchdiv_ros.core.aero.mesh import Resolution, cosine_nodes, mesh_body_of_revolution, mesh_vehicle
+from launchdiv_ros.core.errors import InputError, UnsupportedError
+from launchdiv_ros.core.geometry import nose_radius, nose_volume
+from launchdiv_ros.core.vehicle import Fins, Geometry, Nose, Section, load_vehicle
+
+SAMPLE = "config/sample_vehicle.yaml"
+RADIUS = 0.08
+S_REF = math.pi * RADIUS**2
+NOSE = 0.64
+LENGTH = 3.68
+#: A mesh finer than the "coarse" preset but still < 0.3 s a solve (880 panels on the sample).
+TEST_RESOLUTION = Resolution(axial=24, circumferential=16, chordwise=8, spanwise=4)
+
+
+def nose_cylinder(shape: str, base: str = "flat", nose_rings: int = 16, rings: int = 16,
+                  circumferential: int = 16):
+    """Nose of ``shape`` (0.64 m, r = 0.08 m) + cylinder to 3.68 m; closed: a 0.32 m cone tail."""
+    x_nose = NOSE * cosine_nodes(nose_rings)
+    end = LENGTH if base == "flat" else LENGTH - 0.32
+    x_cyl = NOSE + (end - NOSE) * cosine_nodes(rings)[1:]
+    x = np.r_[x_nose, x_cyl]
+    r = nose_radius(shape, NOSE, RADIUS, x)
+    r[x > NOSE] = RADIUS
+    if base == "closed":
+        x_tail = end + 0.32 * cosine_nodes(8)[1:]
+        x = np.r_[x, x_tail]
+        r = np.r_[r, RADIUS * (LENGTH - x_tail) / 0.32]
+        r[-1] = 0.0
+    return mesh_body_of_revolution(x, r, base, circumferential)
+
+
+def panel_normal_force(flow, mesh, select=None) -> float:
+    """∂C_N/∂α (per rad, on S_REF) of the selected panels."""
+    force = -(flow.dcp_dalpha * mesh.areas) * mesh.normals[:, 2] / S_REF
+    return float(force.sum() if select is None else force[select].sum())
+
+
+@pytest.mark.parametrize("shape", ["tangent_ogive", "cone"])
+def test_pointed_nose_cylinder_flat_base_slender_body(shape):
+    """C_Nα = 2 S_base/S_ref = 2; the nose carries it at the slender-body x_cp = L − V/S.
+
+    In 3D the load spills about a calibre past the shoulder (most for the cone's slope jump),
+    so the "nose" load is taken over the nose and the first calibre of the cylinder.
+    """
+    mesh = nose_cylinder(shape)
+    flow = solve_flow(mesh, 0.0, 0.0)
+    total = panel_normal_force(flow, mesh)
+    assert total == pytest.approx(2.0, rel=0.02)  # measured 2.012 (ogive), 2.009 (cone)
+    nose = mesh.centroids[:, 0] < NOSE + 2 * RADIUS
+    assert panel_normal_force(flow, mesh, nose) == pytest.approx(2.0, rel=0.05)  # 1.97, 1.92
+    force = -(flow.dcp_dalpha * mesh.areas) * mesh.normals[:, 2]
+    x_cp = float(np.sum(force[nose] * mesh.centroids[nose, 0]) / np.sum(force[nose]))
+    slender = NOSE - nose_volume(shape, NOSE, RADIUS) / S_REF  # 2L/3 for the cone
+    assert x_cp == pytest.approx(slender, rel=0.08)  # measured +6.3 % (ogive), +1.8 % (cone)
+
+
+def test_slender_body_distribution_along_the_vehicle():
+    """dC_N/dx = (2/S_ref) dS/dx: segment loads against 2ΔS/S_ref, cylinder ≈ 0."""
+    mesh = nose_cylinder("tangent_ogive", nose_rings=20, rings=20)
+    stations = np.array([0.08, 0.24, 0.40, 0.56, 0.9, 1.6, 2.4, 3.2, 3.6])
+    slopes = sectional_slopes(mesh, stations, LENGTH, 0.0, S_REF, 2 * RADIUS)
+    edges = slopes.loads.segment_edges
+    area = math.pi * nose_radius("tangent_ogive", NOSE, RADIUS, edges) ** 2
+    area[edges > NOSE] = S_REF
+    slender = 2.0 * np.diff(area) / S_REF
+    # The 3D loading lags slender-body theory on the nose (it spills past the shoulder).
+    np.testing.assert_allclose(slopes.loads.cn_alpha, slender, atol=0.15)  # measured ≤ 0.11
+    cumulative = np.cumsum(slopes.loads.cn_alpha)
+    np.testing.assert_allclose(cumulative, np.cumsum(slender), atol=0.2)  # measured ≤ 0.15
+    assert np.all(np.abs(slopes.loads.cn_alpha[5:]) < 0.02)  # the cylinder beyond 1 calibre
+    assert slopes.loads.total_cn_alpha == pytest.approx(2.0, rel=0.02)
+
+
+def test_closed_body_carries_no_net_normal_force():
+    """Without a base wake a body has no lift: the nose's +2 is cancelled by the tail."""
+    mesh = nose_cylinder("tangent_ogive", base="closed")
+    assert mesh.wake_edges.size == 0
+    flow = solve_flow(mesh, 0.0, 0.0)
+    nose = mesh.centroids[:, 0] < NOSE
+    assert panel_normal_force(flow, mesh, nose) > 1.8
+    assert abs(panel_normal_force(flow, mesh)) < 0.02  # vs 2: measured 1e-3
+    assert abs(flow.force_on_q[2]) < 0.02 * S_REF
+
+
+def test_doublet_only_base_wake_loses_lift_near_the_base():
+    """The literal doublet-only rim wake lets the stream round the rim: a spurious download
+    near the base and C_Nα ≈ 1.7; the stream-tube base (default) removes it (module docs)."""
+    mesh = nose_cylinder("tangent_ogive")
+    plain = solve_flow(mesh, 0.0, 0.0, base_model="doublet_only")
+    tube = solve_flow(mesh, 0.0, 0.0)
+    near_base = mesh.centroids[:, 0] > LENGTH - 0.3
+    assert panel_normal_force(plain, mesh) < 1.85
+    assert panel_normal_force(plain, mesh, near_base) < -0.1
+    assert abs(panel_normal_force(tube, mesh, near_base)) < 0.03
+
+
+@pytest.fixture(scope="module")
+def sample():
+    return load_vehicle(SAMPLE)
+
+
+@pytest.fixture(scope="module")
+def sample_slopes(sample):
+    mesh = mesh_vehicle(sample.geometry, TEST_RESOLUTION)
+    return mesh, sectional_slopes(mesh, sample.structure.x, sample.geometry.length, 0.0,
+                                  sample.reference.area, sample.reference.diameter)
+
+
+def test_fins_against_barrowman_with_interference(sample, sample_slopes):
+    """The fin panels' load vs Barrowman's K·C_Nα (within 15 %) and its centre of pressure.
+
+    Barrowman's K = 1 + r/(s + r) is the fin-in-presence-of-body factor; the lift the fins carry
+    over onto the body (slender-body K_B(T)) is not in it, so the body panels are not compared.
+    """
+    mesh, slopes = sample_slopes
+    flow = slopes.flow
+    f = sample.geometry.fins
+    estimate = fin_set(f.count, f.root_chord, f.tip_chord, f.span, f.sweep_length,
+                       f.root_leading_edge_x, sample.reference.diameter, RADIUS)
+    fins = mesh.component >= 2
+    force = -(flow.dcp_dalpha * mesh.areas) * mesh.normals[:, 2]
+    cn_fins = float(force[fins].sum() / sample.reference.area)
+    assert cn_fins == pytest.approx(estimate.cn_alpha, rel=0.15)  # measured −6 % (−2.5 % fine)
+    x_cp = float(np.sum(force[fins] * mesh.centroids[fins, 0]) / np.sum(force[fins]))
+    assert x_cp == pytest.approx(estimate.x_cp, abs=0.1 * f.root_chord)  # measured 0.6 mm
+
+
+def test_sample_station_slopes_sum_to_the_totals(sample, sample_slopes):
+    mesh, slopes = sample_slopes
+    loads, flow = slopes.loads, slopes.flow
+    area, d = sample.reference.area, sample.reference.diameter
+    assert loads.total_cn_alpha == pytest.approx(flow.normal_force_slope_on_q / area, rel=1e-12)
+    assert loads.cm_alpha_nose == pytest.approx(flow.pitching_moment_slope_on_q / (area * d),
+                                                rel=1e-12)
+    # The nose and the fins carry the lift; the cylinder between them almost none.
+    assert loads.cn_alpha[:2].sum() == pytest.approx(2.0, rel=0.06)
+    assert loads.cn_alpha[-1] > 0.7 * loads.total_cn_alpha
+    assert np.all(np.abs(loads.cn_alpha[2:8]) < 0.1)
+    # Statically stable: the centre of pressure is behind the centre of mass.
+    assert sample.structure.centre_of_mass < loads.x_cp < sample.geometry.length
+    x = sample.structure.x
+    np.testing.assert_allclose(loads.segment_edges,
+                               np.r_[0.0, 0.5 * (x[1:] + x[:-1]), sample.geometry.length])
+    # Moments about x_j: the fin segment's load acts aft of x_j, a nose-down moment.
+    assert loads.cm_alpha[-1] < 0.0
+
+
+def test_station_loads_public_api_and_cache(sample):
+    start = time.perf_counter()
+    loads = station_loads(sample, resolution="coarse")
+    first = time.perf_counter() - start
+    start = time.perf_counter()
+    again = station_loads(sample, resolution="coarse")
+    assert time.perf_counter() - start < 0.2 * first + 0.01  # served from the cache
+    np.testing.assert_array_equal(loads.cn_alpha, again.cn_alpha)
+    assert loads.mach == sample.flight.mach
+    assert loads.stations_x.size == sample.structure.x.size
+    assert vehicle_mesh(sample.geometry, "coarse") is vehicle_mesh(sample.geometry, "coarse")
+    incompressible = station_loads(sample, mach=0.0, resolution="coarse")
+    assert incompressible.mach == 0.0
+    assert sample.flight.mach > 0.5  # the sample's operating point
+    assert loads.total_cn_alpha > incompressible.total_cn_alpha
+    with pytest.raises(UnsupportedError, match="mach = 1.2"):
+        station_loads(sample, mach=1.2, resolution="coarse")
+    with pytest.raises(InputError, match="resolution"):
+        station_loads(sample, resolution="medium")
+
+
+def cone_vehicle_geometry(stretch: float) -> Geometry:
+    """The sample's outline with a cone nose, every axial length times ``stretch``."""
+    return Geometry(
+        nose=Nose("cone", NOSE * stretch, 2 * RADIUS),
+        sections=(Section(3.04 * stretch, 2 * RADIUS),),
+        base="flat",
+        fins=Fins(4, 0.24 * stretch, 0.12 * stretch, 0.16, 0.12 * stretch, 3.42 * stretch,
+                  0.006, 0.0),
+    )
+
+
+def test_compressibility_goethert_rule_for_the_normal_force():
+    """C_Nα(M) rises with M as the rule predicts, and is not the Cp/β rule's 1/β.
+
+    Linearised, C_Nα(M) of a body equals the incompressible C_Nα of the body stretched by
+    1/β (same cross-sections): checked on an independently built stretched geometry. The size
+    of the rise is checked against Barrowman's compressible fin form (nose: Mach-independent).
+    """
+    mach = 0.6
+    beta = math.sqrt(1.0 - mach**2)
+    mesh = mesh_vehicle(cone_vehicle_geometry(1.0), TEST_RESOLUTION)
+    stretched = mesh_vehicle(cone_vehicle_geometry(1.0 / beta), TEST_RESOLUTION)
+    low, high = solve_flow(mesh, 0.0, 0.0), solve_flow(mesh, mach, 0.0)
+    reference = solve_flow(stretched, 0.0, 0.0)
+
+    def cn(flow, m, linear=False):
+        slope = flow.dcp_dalpha_linear if linear else flow.dcp_dalpha
+        return float(np.sum(-(slope * m.areas) * m.normals[:, 2]) / S_REF)
+
+    assert cn(high, mesh, linear=True) == pytest.approx(cn(reference, stretched, linear=True),
+                                                        rel=1e-6)
+    ratio = cn(high, mesh) / cn(low, mesh)
+    f0 = fin_set(4, 0.24, 0.12, 0.16, 0.12, 3.42, 2 * RADIUS, RADIUS)
+    f6 = fin_set(4, 0.24, 0.12, 0.16, 0.12, 3.42, 2 * RADIUS, RADIUS, mach=mach)
+    predicted = (2.0 + f6.cn_alpha) / (2.0 + f0.cn_alpha)  # 1.045
+    assert ratio > 1.0
+    assert ratio == pytest.approx(predicted, abs=0.03)  # measured 1.063
+    assert ratio < 1.0 + 0.5 * (1.0 / beta - 1.0)  # Cp/β would give 1.25
