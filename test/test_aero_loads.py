@@ -13,7 +13,12 @@ import pytest
 
 from launchdiv_ros.core.aero import sectional_slopes, solve_flow, station_loads, vehicle_mesh
 from launchdiv_ros.core.aero.barrowman import fin_set
-from launchdiv_ros.core.aero.mesh import Resolution, cosine_nodes, mesh_body_of_revolution, mesh_vehicle
+from launchdiv_ros.core.aero.mesh import (
+    Resolution,
+    cosine_nodes,
+    mesh_body_of_revolution,
+    mesh_vehicle,
+)
 from launchdiv_ros.core.errors import InputError, UnsupportedError
 from launchdiv_ros.core.geometry import nose_radius, nose_volume
 from launchdiv_ros.core.vehicle import Fins, Geometry, Nose, Section, load_vehicle
@@ -141,7 +146,7 @@ def test_fins_against_barrowman_with_interference(sample, sample_slopes):
 
 
 def test_sample_station_slopes_sum_to_the_totals(sample, sample_slopes):
-    mesh, slopes = sample_slopes
+    _, slopes = sample_slopes
     loads, flow = slopes.loads, slopes.flow
     area, d = sample.reference.area, sample.reference.diameter
     assert loads.total_cn_alpha == pytest.approx(flow.normal_force_slope_on_q / area, rel=1e-12)
@@ -175,7 +180,7 @@ def test_station_loads_public_api_and_cache(sample):
     assert incompressible.mach == 0.0
     assert sample.flight.mach > 0.5  # the sample's operating point
     assert loads.total_cn_alpha > incompressible.total_cn_alpha
-    with pytest.raises(UnsupportedError, match="mach = 1.2"):
+    with pytest.raises(UnsupportedError, match=r"mach = 1\.2"):
         station_loads(sample, mach=1.2, resolution="coarse")
     with pytest.raises(InputError, match="resolution"):
         station_loads(sample, resolution="medium")

@@ -161,7 +161,7 @@ def test_spheroid_surface_velocity(spheroid_flow):
 
 def test_spheroid_zero_force_and_munk_moment(spheroid_flow):
     """Closed body: no net force; M = q·Vol·(k₂ − k₁) sin 2α about the centre, nose-up."""
-    a, b, mesh, flow, alpha = spheroid_flow
+    a, b, _, flow, alpha = spheroid_flow
     k1, k2 = spheroid_constants(a, b)
     volume = 4.0 * math.pi * a * b * b / 3.0
     frontal = math.pi * b * b
@@ -221,7 +221,7 @@ def test_symmetry_half_system_equals_full_system_and_cache():
 
 def test_bad_requests_raise_input_errors():
     mesh = spheroid_mesh(1.0, 1.0, 6, 8)
-    with pytest.raises(UnsupportedError, match="mach = 1"):
+    with pytest.raises(UnsupportedError, match=r"mach = 1\b"):
         solve_flow(mesh, 1.0, 0.0)
     with pytest.raises(InputError, match="mach"):
         solve_flow(mesh, -0.1, 0.0)
