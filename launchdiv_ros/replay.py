@@ -114,6 +114,8 @@ def replay_bag(
     on_ready: Callable[[dict[str, QosProfile]], None] | None = None,
     wait_for_topics: Sequence[str] = (),
     wait_timeout_s: float = 10.0,
+    min_subscribers: int = 1,
+    only_topics: Sequence[str] | None = None,
 ) -> ReplayStats:
     """Republish every topic of ``bag``; returns when done (or when ``stop`` is set).
 
@@ -126,7 +128,10 @@ def replay_bag(
         stop: set it to end the replay early.
         on_ready: called with topic -> offered QoS once the publishers exist.
         wait_for_topics: before starting, wait (at most ``wait_timeout_s``) until each of these
-            topics has a matched subscriber (DDS discovery of a new process can take seconds).
+            topics has ``min_subscribers`` matched subscribers (DDS discovery of a new process
+            can take seconds).
+        only_topics: republish only these topics (e.g. the inputs of a live monitor, without
+            the verdicts it will publish itself); None: every topic.
 
     rclpy must be initialised by the caller (the CLI does it); a private node is created.
     """
@@ -134,8 +139,16 @@ def replay_bag(
     reader = BagReader(bag)
     if not reader.topics:
         raise BagError(f"bag = '{bag}': holds no topics")
+    selected = dict(reader.topics)
+    if only_topics is not None:
+        unknown = sorted(set(only_topics) - set(reader.topics))
+        if unknown or not only_topics:
+            raise InputError(f"topics = {unknown or []}: not in the bag {sorted(reader.topics)}")
+        selected = {name: reader.topics[name] for name in only_topics}
+    if int(min_subscribers) < 1:
+        raise InputError(f"min_subscribers = {min_subscribers!r}: must be >= 1")
     for topic in wait_for_topics:
-        if topic not in reader.topics:
+        if topic not in selected:
             known = sorted(reader.topics)
             raise InputError(f"wait_for_topics: {topic!r} is not in the bag {known}")
     stop = stop or threading.Event()
@@ -143,22 +156,27 @@ def replay_bag(
     from rclpy.node import Node
 
     node = Node(NODE_NAME)
-    stats = ReplayStats(published={name: 0 for name in reader.topics})
+    stats = ReplayStats(published={name: 0 for name in selected})
     started = time.monotonic()
     try:
-        profiles = {name: replay_profile(info) for name, info in reader.topics.items()}
+        profiles = {name: replay_profile(info) for name, info in selected.items()}
         publishers = {
             name: node.create_publisher(_message_class(info), name, _rclpy_qos(profiles[name]))
-            for name, info in reader.topics.items()
+            for name, info in selected.items()
         }
         if on_ready is not None:
             on_ready(profiles)
         deadline = time.monotonic() + float(wait_timeout_s)
-        while any(publishers[t].get_subscription_count() == 0 for t in wait_for_topics):
+        def waiting() -> list[str]:
+            return [t for t in wait_for_topics
+                    if publishers[t].get_subscription_count() < min_subscribers]  # fmt: skip
+
+        while waiting():
             if time.monotonic() > deadline:
-                missing = [t for t in wait_for_topics if not publishers[t].get_subscription_count()]
+                missing = waiting()
                 raise InputError(
-                    f"wait_for_topics: no subscriber on {missing} after {wait_timeout_s:g} s"
+                    f"wait_for_topics: fewer than {min_subscribers} subscriber(s) on {missing} "
+                    f"after {wait_timeout_s:g} s"
                 )
             if stop.wait(0.02):
                 stats.interrupted = True
@@ -169,7 +187,7 @@ def replay_bag(
         while True:
             pass_start = time.monotonic()
             first_ns: int | None = None
-            for message in reader.messages():
+            for message in reader.messages(list(selected)):
                 if first_ns is None:
                     first_ns = message.log_time_ns
                 due = pass_start + (message.log_time_ns - first_ns) * 1e-9 / rate

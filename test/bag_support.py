@@ -262,7 +262,9 @@ def write_synthetic_sweep(
         else:
             # the monitor's times: t = i·Δt (the stamp, mapped back to the step grid)
             criterion = slope_criterion(t, alpha, info.alpha0_rad, info.compare_time_s)
-            verdicts.append(messages.RunVerdict.from_criterion(info, criterion, t.size, 0))
+            # a monitor gives the verdict at the first sample at or after t_compare
+            seen = int(np.searchsorted(t, info.compare_time_s, side="left")) + 1
+            verdicts.append(messages.RunVerdict.from_criterion(info, criterion, seen, 0))
             runs.append(SweepRun(lam, criterion))
         lambda_div = interpolate_lambda_div(runs)
         done = index + 1 == len(sweep.lambdas)

@@ -110,3 +110,62 @@ def test_replay_refuses_a_bad_bag_and_rate(tmp_path: Path, bag: Path) -> None:
     assert cli_main(["replay", str(tmp_path / "missing")]) == 2
     assert cli_main(["replay", str(bag), "--rate", "0"]) == 2
     assert cli_main(["replay", str(bag), "--rate", "nan"]) == 2
+
+
+def test_replay_into_a_fresh_monitor_reproduces_the_verdicts(tmp_path: Path) -> None:
+    """Recorded run -> replay (inputs only) -> live monitor -> recorder -> analyze."""
+    import sys
+
+    from bag_support import SyntheticSweep, recorder_command, write_synthetic_sweep
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.qos import DurabilityPolicy, QoSProfile
+
+    from launchdiv_ros import messages
+    from launchdiv_ros.analyze import analyze_bag
+    from launchdiv_ros.bag import BagReader
+
+    sweep = SyntheticSweep()
+    original = write_synthetic_sweep(tmp_path / "original", sweep)
+    statuses = [m.message for m in BagReader(original).messages([topics.STATUS], decode=True)]
+    recorded = messages.sweep_from_message(statuses[-1])
+    assert recorded.complete and recorded.bracketed
+    again = tmp_path / "again"
+    with ros_session() as ros:
+        verdicts: list[messages.SweepVerdict] = []
+        ros.node.create_subscription(
+            DiagnosticArray, topics.STATUS,
+            lambda m: verdicts.append(messages.sweep_from_message(m)),
+            QoSProfile(depth=100, durability=DurabilityPolicy.TRANSIENT_LOCAL),
+        )  # fmt: skip
+        ros.spin_in_background()
+        monitor = start([sys.executable, "-m", "launchdiv_ros.nodes.divergence_monitor_node"],
+                        ros.env)  # fmt: skip
+        recorder = start(recorder_command(again, "flush_period_s:=0.2"), ros.env)
+        replay = start(launchdiv_command(
+            "replay", str(original), "--topics", topics.RUN_INFO, topics.STATE,
+            "--wait-for", topics.STATE, "--wait-for", topics.RUN_INFO, "--subscribers", "2",
+            "--delay", "0.5", "--linger", "0"), ros.env)  # fmt: skip
+        processes = (monitor, recorder, replay)
+        try:
+            assert replay.popen.wait(timeout=40) == 0, replay.output()
+            assert wait_for(lambda: any(v.complete for v in verdicts), 10), (
+                monitor.output(), replay.output(), ros.errors)
+            time.sleep(0.5)  # the recorder gets the last status
+            for process in (recorder, monitor):
+                process.popen.send_signal(signal.SIGINT)
+                assert process.popen.wait(timeout=15) == 0, process.output()
+        finally:
+            for process in processes:
+                if process.popen.poll() is None:
+                    process.popen.kill()
+    live = next(v for v in verdicts if v.complete)
+    assert [r.run_id for r in live.runs] == [r.run_id for r in recorded.runs]
+    for mine, theirs in zip(live.runs, recorded.runs, strict=True):
+        assert mine.state == theirs.state
+        assert mine.delta_phi_rad == theirs.delta_phi_rad  # same floats in, same function: exact
+        assert mine.samples == theirs.samples and mine.lost_samples == 0
+    assert live.lambda_div_N == recorded.lambda_div_N
+    assert live.lambda_div_N == pytest.approx(sweep.lambda0, rel=1e-12)
+    report = analyze_bag(again)
+    assert report.agree, [r.reason for r in report.runs]
+    assert report.sweeps[0].lambda_div_N == recorded.lambda_div_N

@@ -28,6 +28,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="keep latched topics available S seconds after the end (default 2)")
     p.add_argument("--wait-for", action="append", default=[], metavar="TOPIC",
                    help="before starting, wait until TOPIC has a subscriber (repeatable)")
+    p.add_argument("--subscribers", type=int, default=1, metavar="N",
+                   help="with --wait-for: wait for N subscribers on each topic (default 1)")
+    p.add_argument("--topics", nargs="+", default=None, metavar="TOPIC",
+                   help="republish only these topics (default: every topic of the bag)")
     p.add_argument("--wait-timeout", type=float, default=10.0, metavar="S",
                    help="longest wait for --wait-for subscribers, s (default 10; exit 2 after)")
     add_json_flag(p)
@@ -67,7 +71,8 @@ def run(args: argparse.Namespace) -> int:
     try:
         stats = replay_bag(args.bag, rate=args.rate, loop=args.loop, start_delay_s=args.delay,
                            linger_s=args.linger, stop=stop, on_ready=announce,
-                           wait_for_topics=args.wait_for, wait_timeout_s=args.wait_timeout)
+                           wait_for_topics=args.wait_for, wait_timeout_s=args.wait_timeout,
+                           min_subscribers=args.subscribers, only_topics=args.topics)
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)
