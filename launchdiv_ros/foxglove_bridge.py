@@ -310,54 +310,40 @@ class BagRecord:
     data: bytes
 
 
-def mcap_files(bag: str | Path) -> list[Path]:
-    """The .mcap files of a rosbag2 directory (in order), or the file itself."""
-    path = Path(bag)
-    if path.is_dir():
-        files = sorted(path.glob("*.mcap"))
-        if not files:
-            raise BagError(f"bag = {str(path)!r}: no .mcap file in the directory")
-        return files
-    if path.is_file():
-        return [path]
-    raise BagError(f"bag = {str(path)!r}: no such file or directory")
-
-
-def _latched(channel_metadata: dict[str, str]) -> bool:
-    return "transient_local" in channel_metadata.get("offered_qos_profiles", "")
-
-
 def iter_bag(bag: str | Path) -> Iterator[BagRecord]:
-    """Every message of a bag, in log-time order, with its schema text and latching."""
-    from mcap.exceptions import McapError
-    from mcap.reader import make_reader
+    """Every message of a bag (the project's BagReader: a bag cut short by a crash reads up to its
+    last flush), in log-time order, with its type and latching."""
+    from launchdiv_ros.bag import BagReader
 
-    for path in mcap_files(bag):
-        with path.open("rb") as stream:
-            try:
-                reader = make_reader(stream)
-                for schema, channel, message in reader.iter_messages(log_time_order=True):
-                    yield BagRecord(
-                        topic=channel.topic,
-                        type_name=schema.name if schema is not None else "",
-                        schema_text=schema.data.decode() if schema is not None else "",
-                        latched=_latched(dict(channel.metadata)),
-                        log_time_ns=int(message.log_time),
-                        data=bytes(message.data),
-                    )
-            except McapError as err:
-                raise BagError(f"bag = {str(path)!r}: unreadable MCAP ({err})") from err
+    reader = BagReader(bag)
+    latched = {name: info.latched for name, info in reader.topics.items()}
+    for item in reader.messages():
+        yield BagRecord(topic=item.topic, type_name=item.type, schema_text="",
+                        latched=latched.get(item.topic, False), log_time_ns=item.log_time_ns,
+                        data=item.data)
+
+
+def advertise_bag(bridge: FoxgloveBridge, bag: str | Path) -> dict[str, str]:
+    """Open a channel for every topic of a bag (so a client sees them all at once)."""
+    from launchdiv_ros.bag import BagReader
+
+    reader = BagReader(bag)
+    for name, info in reader.topics.items():
+        depth = topics.TOPIC_QOS.get(name, topics.LATCHED).depth
+        bridge.advertise(name, info.type, latched=info.latched, depth=depth)
+    return {name: info.type for name, info in reader.topics.items()}
 
 
 def stream_bag(bridge: FoxgloveBridge, bag: str | Path, *, rate: float = 1.0, loop: bool = False,
                stop: threading.Event | None = None) -> int:
     """Publish a bag's messages on the bridge at their recorded timing (``rate`` × speed).
 
-    rate: playback speed factor (> 0; ``math.inf`` = as fast as possible). Log times are shifted
-    to now so clients see a live-looking stream. Returns the number of messages sent.
+    rate: playback speed factor (> 0; ``math.inf`` = as fast as possible). Clients get the
+    messages with log time = now, so the stream looks live. Returns the number sent.
     """
     if not rate > 0.0:
         raise ConfigError("--rate", rate, "must be > 0")
+    advertise_bag(bridge, bag)
     sent = 0
     stop = stop or threading.Event()
     while not stop.is_set():
@@ -366,10 +352,6 @@ def stream_bag(bridge: FoxgloveBridge, bag: str | Path, *, rate: float = 1.0, lo
         for record in iter_bag(bag):
             if stop.is_set():
                 break
-            if record.topic not in bridge.topics:
-                bridge.advertise(record.topic, record.type_name, latched=record.latched,
-                                 depth=topics.TOPIC_QOS.get(record.topic, topics.LATCHED).depth,
-                                 schema_text=record.schema_text or None)
             if start_wall is None:
                 start_wall, start_log = time.monotonic_ns(), record.log_time_ns
             due = start_wall + (record.log_time_ns - start_log) / rate

@@ -194,7 +194,7 @@ def _write_bag(path: Path, messages: list[JointState]) -> None:
 
 def test_replay_from_bag_forwards_recorded_bytes_at_recorded_pace(tmp_path: Path) -> None:
     sent = [_state(0.001 * k, "run_0001") for k in range(4)]
-    bag = tmp_path / "bag_0.mcap"
+    bag = tmp_path / "bag_0.mcap"  # a bare .mcap (no metadata.yaml) reads too
     _write_bag(bag, sent)
     records = list(iter_bag(tmp_path))
     assert [r.topic for r in records] == [topics.STATE] * 4

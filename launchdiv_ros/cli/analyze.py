@@ -30,6 +30,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="absolute tolerance on Δφ, φ_nose, φ_tail (rad; default 1e-12)")
     p.add_argument("--rtol", type=float, default=None,
                    help="relative tolerance on the angles and λ_div (default 1e-9)")
+    p.add_argument("--report", metavar="DIR", default=None,
+                   help="also write DIR/report.md and the paper's figures, from the bag alone")
     add_json_flag(p)
     p.set_defaults(handler=run)
 
@@ -48,9 +50,25 @@ def run(args: argparse.Namespace) -> int:
         atol_rad=DEFAULT_ATOL_RAD if args.atol is None else args.atol,
         rtol=DEFAULT_RTOL if args.rtol is None else args.rtol,
     )
+    written = None
+    if args.report is not None:
+        from launchdiv_ros.report import write_bag_report
+
+        written = write_bag_report(args.bag, args.report)
     if args.json:
-        print_json(report.to_dict())
+        document = report.to_dict()
+        if written is not None:
+            document["report"] = {"markdown": str(written.markdown),
+                                  "figures": {k: str(v) for k, v in written.figures.items()},
+                                  "missing": written.missing}
+        print_json(document)
         return EXIT_AGREE if report.agree else EXIT_DISAGREE
+    if written is not None:
+        from launchdiv_ros.report import figure_list
+
+        print(f"report: {written.markdown}")
+        for line in figure_list(written):
+            print(f"  {line}")
     print(f"bag {report.bag}: {report.message_count} messages"
           + ("" if report.complete_bag else " (not closed cleanly; read to its last flush)"))
     print(f"  {'run':<24} {'λ [N]':>10} {'Δφ recomputed [rad]':>21} {'Δφ monitor [rad]':>18} "

@@ -28,7 +28,7 @@ from datetime import UTC, datetime
 from typing import Any
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.duration import Duration
 from rclpy.node import Node
@@ -58,6 +58,7 @@ MAX_STEPS = 10_000_000
 # overwrites a sample a reader has not received.
 ACK_WINDOW = topics.STATE_DEPTH // 4
 ACK_TIMEOUT_S = 10.0
+ALPHA_VERDICT_TIMEOUT_S = 5.0  # longest wait for the monitor's verdict on an α-study run, s
 
 
 @dataclass(frozen=True)
@@ -179,6 +180,12 @@ class StructuralResponseNode(Node):
                 Float64MultiArray, topic, callback, topics.qos_profile(topic)
             )
         self.create_service(Trigger, "~/start", self._on_start)
+        # α study: the monitor follows one sweep at a time, so each one-run sweep waits for
+        # its verdict before the next sweep announces itself
+        self._judged: set[str] = set()
+        self._judged_changed = threading.Condition()
+        self.create_subscription(DiagnosticArray, topics.STATUS, self._on_status,
+                                 topics.qos_profile(topics.STATUS))
         self.add_on_set_parameters_callback(self._validate)
         self._timer = self.create_timer(0.02, self._maybe_autostart)
 
@@ -321,12 +328,27 @@ class StructuralResponseNode(Node):
                 for k, a in enumerate(alphas)
                 if a != plan.alpha_deg and math.isfinite(a) and a != 0.0 and abs(a) <= 20.0]
 
+    def _on_status(self, msg: DiagnosticArray) -> None:
+        try:
+            sweep = messages.sweep_from_message(msg)
+        except InputError:
+            return
+        if sweep.complete or sweep.state == topics.SWEEP_STALE:
+            with self._judged_changed:
+                self._judged.add(sweep.sweep_id)
+                self._judged_changed.notify_all()
+
     def _run_sweep(self, plan: SweepPlan, basis: Any, loads: Any, operators: Any) -> None:
         try:
             for study in self._alpha_study(plan):
                 if self._stop.is_set():
                     return
                 self._run_one(study, 0, study.lambda_values[0], basis, loads, operators)
+                with self._judged_changed:
+                    if not self._judged_changed.wait_for(
+                            lambda sid=study.sweep_id: sid in self._judged or self._stop.is_set(),
+                            timeout=ALPHA_VERDICT_TIMEOUT_S):
+                        self.get_logger().warning(f"{study.sweep_id}: no verdict seen")
             for index, lam in enumerate(plan.lambda_values):
                 if self._stop.is_set():
                     return
