@@ -357,7 +357,9 @@ def surface_gradient(mesh: Any, values: FloatArray,
     weight = np.trace(normal_matrix, axis1=1, axis2=2)[:, None, None] + 1e-300
     normal_matrix += weight * n[:, :, None] * n[:, None, :]
     normal_matrix += 1e-9 * weight * np.eye(3)
-    return np.linalg.solve(normal_matrix, rhs[:, :, None])[:, :, 0]
+    gradient = np.linalg.solve(normal_matrix, rhs[:, :, None])[:, :, 0]
+    # A shared edge of a non-planar panel is not quite in its tangent plane: project.
+    return gradient - np.einsum("pk,pk->p", gradient, n)[:, None] * n
 
 
 _CACHE: OrderedDict[tuple[str, float, bool, str], UnitSolution] = OrderedDict()

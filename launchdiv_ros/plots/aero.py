@@ -1,0 +1,48 @@
+"""Sectional aerodynamic loads along the vehicle, in the style of the paper's Fig. 4."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+
+from launchdiv_ros.core.loads import StationLoads
+
+
+def plot_sectional_loads(loads: StationLoads, path: str | Path, title: str = "") -> Path:
+    """Draw C_Nα,j and C_mα,j (per rad) of every structural segment against x (m) to a PNG.
+
+    Each station's value is drawn over its segment [ξ_j, ξ_{j+1}] (a step), with the station
+    x_j marked; the running sum of C_Nα,j shows how the nose and the fins build the total.
+    """
+    edges = np.asarray(loads.segment_edges, dtype=float)
+    if edges.size != loads.stations_x.size + 1:
+        mid = 0.5 * (loads.stations_x[1:] + loads.stations_x[:-1])
+        edges = np.concatenate([[0.0], mid, [loads.stations_x[-1]]])
+    fig, (ax_n, ax_m) = plt.subplots(2, 1, figsize=(8.0, 6.0), sharex=True)
+    ax_n.stairs(loads.cn_alpha, edges, fill=True, alpha=0.35, label="segment C$_{Nα,j}$")
+    ax_n.plot(loads.stations_x, loads.cn_alpha, "o", markersize=4, color="C0")
+    ax_n.plot(edges[1:], np.cumsum(loads.cn_alpha), "s--", markersize=3, color="C3",
+              label=f"running sum (total {loads.total_cn_alpha:.3g})")
+    ax_n.axvline(loads.x_cp, color="k", linestyle=":", label=f"x$_{{cp}}$ = {loads.x_cp:.3g} m")
+    ax_n.set_ylabel("C$_{Nα,j}$ (1/rad)")
+    ax_n.legend(fontsize=8)
+    ax_n.grid(alpha=0.3)
+    ax_m.stairs(loads.cm_alpha, edges, fill=True, alpha=0.35, color="C2")
+    ax_m.plot(loads.stations_x, loads.cm_alpha, "o", markersize=4, color="C2")
+    ax_m.axhline(0.0, color="0.6", linewidth=0.8)
+    ax_m.set_ylabel("C$_{mα,j}$ about x$_j$ (1/rad, nose-up +)")
+    ax_m.set_xlabel("x from the nose tip (m)")
+    ax_m.grid(alpha=0.3)
+    fig.suptitle(title or f"Sectional load slopes, M = {loads.mach:g} "
+                 f"(A$_{{ref}}$ = {loads.reference_area:.4g} m², d = {loads.reference_length:g} m)",
+                 fontsize=10)
+    fig.tight_layout()
+    out = Path(path)
+    fig.savefig(out, dpi=120)
+    plt.close(fig)
+    return out
