@@ -156,3 +156,29 @@ def test_sigkill_leaves_a_bag_readable_to_its_last_flush(tmp_path: Path) -> None
     assert not reader.complete
     positions = [m.message.position[0] for m in reader.messages([topics.STATE], decode=True)]
     assert positions == [float(i) for i in range(count)]  # a gapless prefix of the stream
+
+
+def test_parameters_are_range_checked_and_read_only(tmp_path: Path) -> None:
+    from rclpy.parameter import Parameter
+
+    from launchdiv_ros.nodes.recorder_node import RecorderNode
+
+    with ros_session() as ros:
+        node = RecorderNode(
+            context=ros.context,
+            parameter_overrides=[Parameter("out_dir", value=str(tmp_path / "p"))],
+        )
+        try:
+            refused = node.set_parameters([Parameter("flush_period_s", value=2.0)])[0]
+            assert not refused.successful and "out of range" in refused.reason
+            refused = node.set_parameters([Parameter("out_dir", value="/tmp/elsewhere")])[0]
+            assert not refused.successful and "read-only" in refused.reason
+            assert node.writer.flush_period_s == 0.5  # unchanged, still recording
+            accepted = node.set_parameters([Parameter("flush_period_s", value=0.25)])[0]
+            assert accepted.successful and node.writer.flush_period_s == 0.25
+            descriptor = node.describe_parameter("flush_period_s")
+            assert descriptor.floating_point_range[0].to_value == 1.0
+        finally:
+            node.close()
+            node.destroy_node()
+    assert (tmp_path / "p" / "metadata.yaml").is_file()

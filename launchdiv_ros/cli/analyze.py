@@ -71,12 +71,13 @@ def run(args: argparse.Namespace) -> int:
             print(f"  {line}")
     print(f"bag {report.bag}: {report.message_count} messages"
           + ("" if report.complete_bag else " (not closed cleanly; read to its last flush)"))
-    print(f"  {'run':<24} {'λ [N]':>10} {'Δφ recomputed [rad]':>21} {'Δφ monitor [rad]':>18} "
+    width = max([24, *(len(r.run_id) for r in report.runs)])
+    print(f"  {'run':<{width}} {'λ [N]':>10} {'Δφ recomputed [rad]':>21} {'Δφ monitor [rad]':>18} "
           f"{'verdicts':>21}  agree")
     for r in report.runs:
         mine = r.recomputed.delta_phi if r.recomputed is not None else None
         verdicts = f"{r.recomputed.state if r.recomputed else '-'}/{r.recorded_state or '-'}"
-        print(f"  {r.run_id:<24} {_fmt(r.lambda_N):>10} {_fmt(mine, '+.10e'):>21} "
+        print(f"  {r.run_id:<{width}} {_fmt(r.lambda_N):>10} {_fmt(mine, '+.10e'):>21} "
               f"{_fmt(r.recorded_delta_phi_rad, '+.10e'):>18} {verdicts:>21}  "
               f"{'yes' if r.agree else 'NO: ' + r.reason}")
     for s in report.sweeps:

@@ -105,8 +105,10 @@ def _under(topic: str, prefix: str) -> bool:
 class RecorderNode(Node):
     """Subscribe to every topic under ``topic_prefix`` and write it, serialized, to a bag."""
 
-    def __init__(self) -> None:
-        super().__init__(NODE_NAME)
+    def __init__(self, **kwargs: Any) -> None:
+        # kwargs (context, parameter_overrides, …) go to rclpy's Node: the graph can run the
+        # recorder in-process with its parameters.
+        super().__init__(NODE_NAME, **kwargs)
         self.declare_parameter(
             "out_dir",
             "",
