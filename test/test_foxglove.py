@@ -247,3 +247,19 @@ def test_live_dds_messages_are_forwarded(monkeypatch: pytest.MonkeyPatch) -> Non
     got = _decoder(channel)(received[0][1])
     assert got.header.frame_id == "run_live"
     assert list(got.position) == list(sent.position)
+
+
+def test_layout_file_is_the_generated_one_and_names_our_topics() -> None:
+    from launchdiv_ros.foxglove_bridge import foxglove_layout
+
+    path = Path(__file__).resolve().parents[1] / "config" / "foxglove_layout.json"
+    committed = json.loads(path.read_text(encoding="utf-8"))
+    assert committed == json.loads(foxglove_layout().to_json())
+    text = path.read_text(encoding="utf-8")
+    panel_types = {p for p in ("Plot", "ThreeDee", "DiagnosticsSummary", "DiagnosticsDetail",
+                               "Indicator") if f'"panelType": "{p}"' in text}
+    assert len(panel_types) == 5, panel_types
+    for topic in (topics.STATE, topics.STATUS, topics.VIZ_SURFACE, topics.VIZ_DEFORMATION,
+                  topics.UNSTABLE):
+        assert topic in text
+    assert f"{topics.STATE}.effort[0]" in text and f"{topics.STATE}.effort[9]" in text
