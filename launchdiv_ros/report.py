@@ -127,11 +127,10 @@ def compute_surface(vehicle: Any, resolution: str = "coarse", mach: float | None
                     alpha_deg: float | None = None) -> SurfaceCp:
     """Mesh the vehicle and solve the panel flow at (mach, α; default the flight values)."""
     from launchdiv_ros.core import aero
-    from launchdiv_ros.core.aero.mesh import Resolution, mesh_vehicle
 
     mach_value = float(vehicle.flight.mach if mach is None else mach)
     degrees = float(vehicle.flight.alpha_deg if alpha_deg is None else alpha_deg)
-    mesh = mesh_vehicle(vehicle.geometry, Resolution.preset(resolution))
+    mesh = aero.vehicle_mesh(vehicle.geometry, resolution)  # cached: shared with the loads
     flow = aero.solve_flow(mesh, mach_value, math.radians(degrees))
     return SurfaceCp(np.asarray(mesh.vertices, dtype=float), np.asarray(mesh.panels),
                      np.asarray(mesh.component), np.asarray(flow.cp, dtype=float), mach_value,
@@ -483,7 +482,7 @@ def _plot_loads(loads: StationLoads, path: Path) -> Any:
     import importlib
 
     aero = importlib.import_module("launchdiv_ros.plots.aero")
-    return aero.plot_station_loads(loads, path)
+    return aero.plot_sectional_loads(loads, path)
 
 
 def _plot_surface(surface: SurfaceCp, path: Path) -> Any:
