@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import asyncio
 import json
+import math
 import os
 import socket
 import struct
@@ -263,3 +264,97 @@ def test_layout_file_is_the_generated_one_and_names_our_topics() -> None:
                   topics.UNSTABLE):
         assert topic in text
     assert f"{topics.STATE}.effort[0]" in text and f"{topics.STATE}.effort[9]" in text
+
+
+def _subprocess_env() -> dict[str, str]:
+    env = dict(os.environ)
+    env["ROS_DOMAIN_ID"] = str(200 + (os.getpid() + 13) % 31)
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    env["PYTHONUNBUFFERED"] = "1"
+    env["LAUNCHDIV_PROGRESS"] = "0"
+    return env
+
+
+def _start_cli(*args: str) -> tuple[object, list[str]]:
+    import subprocess
+    import sys
+
+    process = subprocess.Popen([sys.executable, "-m", "launchdiv_ros.cli", *args],
+                               env=_subprocess_env(), stdout=subprocess.PIPE,
+                               stderr=subprocess.STDOUT, text=True)
+    lines: list[str] = []
+
+    def pump() -> None:
+        for line in process.stdout:  # type: ignore[union-attr]
+            lines.append(line)
+
+    threading.Thread(target=pump, daemon=True).start()
+    return process, lines
+
+
+def _port_from(lines: list[str], timeout: float = 20.0) -> int:
+    import re
+
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        for line in list(lines):
+            found = re.search(r"foxglove on ws://127\.0\.0\.1:(\d+)", line)
+            if found:
+                return int(found.group(1))
+        time.sleep(0.05)
+    raise AssertionError("no foxglove port announced:\n" + "".join(lines))
+
+
+def _bag_states(bag: Path) -> dict[bytes, object]:
+    from launchdiv_ros.bag import BagReader
+
+    return {m.data: m for m in BagReader(bag).messages([topics.STATE])}
+
+
+def test_launchdiv_run_streams_live_to_a_client(tmp_path: Path) -> None:
+    """`launchdiv run --foxglove 0`: a client sees state samples while the sweep runs, and each
+    is byte for byte a sample the recorder wrote (decoded, its values are the bag's)."""
+    out = tmp_path / "run"
+    process, lines = _start_cli("run", "--out", str(out), "--foxglove", "0",
+                                "--real-time-factor", "0.05", "--lambda", "30000", "45000",
+                                "--no-report")
+    try:
+        port = _port_from(lines)
+        channel, received = asyncio.run(_collect(port, topics.STATE, 20, timeout=60.0))
+        # live, not after the fact: the run is still going when the client has its samples
+        still_running = process.poll() is None  # type: ignore[attr-defined]
+        assert process.wait(timeout=120) == 0, "".join(lines)  # type: ignore[attr-defined]
+    finally:
+        if process.poll() is None:  # type: ignore[attr-defined]
+            process.kill()  # type: ignore[attr-defined]
+    recorded = _bag_states(out)
+    decode = _decoder(channel)
+    for _, data in received:
+        assert data in recorded  # the same CDR bytes the bag holds
+        got = decode(data)
+        assert got.header.frame_id.startswith("sweep")
+        assert len(got.effort) == 10 and all(math.isfinite(a) for a in got.effort)
+    assert still_running
+    assert "λ_div = " in "".join(lines)
+
+
+def test_launchdiv_replay_streams_the_bag(tmp_path: Path) -> None:
+    sent = [_state(0.001 * k, "run_r") for k in range(30)]
+    bag = tmp_path / "bag_0.mcap"
+    _write_bag(bag, sent)
+    process, lines = _start_cli("replay", str(bag), "--foxglove", "0", "--delay", "1.5",
+                                "--rate", "0.2", "--linger", "0")
+    try:
+        port = _port_from(lines)
+        channel, received = asyncio.run(_collect(port, topics.STATE, 5, timeout=30.0))
+        assert process.wait(timeout=60) == 0, "".join(lines)  # type: ignore[attr-defined]
+    finally:
+        if process.poll() is None:  # type: ignore[attr-defined]
+            process.kill()  # type: ignore[attr-defined]
+    decode = _decoder(channel)
+    by_effort = {tuple(m.effort): m for m in sent}
+    for _, data in received:
+        got = decode(data)
+        want = by_effort[tuple(got.effort)]
+        assert list(got.position) == list(want.position)
+        assert got.header.frame_id == "run_r"

@@ -35,6 +35,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--wait-timeout", type=float, default=10.0, metavar="S",
                    help="longest wait for --wait-for subscribers, s (default 10; exit 2 after)")
     add_json_flag(p)
+    from launchdiv_ros.foxglove_bridge import add_arguments as add_foxglove_arguments
+
+    add_foxglove_arguments(p)
     p.set_defaults(handler=run)
 
 
@@ -68,12 +71,29 @@ def run(args: argparse.Namespace) -> int:
             print(f"replay: {topic}: {qos.reliability}, {qos.durability}, depth {qos.depth}",
                   file=sys.stderr, flush=True)
 
+    # --foxglove: the same bag fed straight to a Foxglove server, at the same pace
+    bridge = feeder = None
+    if args.foxglove is not None:
+        from launchdiv_ros.foxglove_bridge import FoxgloveBridge, advertise_bag, stream_bag
+
+        bridge = FoxgloveBridge(host=args.host, port=args.foxglove)
+        print(f"replay: foxglove on ws://{args.host}:{bridge.start()}", file=sys.stderr,
+              flush=True)
+        advertise_bag(bridge, args.bag)
+        feeder = threading.Thread(target=lambda: stop.wait(args.delay) or stream_bag(
+            bridge, args.bag, rate=args.rate, loop=args.loop, stop=stop), daemon=True)
+        feeder.start()
     try:
         stats = replay_bag(args.bag, rate=args.rate, loop=args.loop, start_delay_s=args.delay,
                            linger_s=args.linger, stop=stop, on_ready=announce,
                            wait_for_topics=args.wait_for, wait_timeout_s=args.wait_timeout,
                            min_subscribers=args.subscribers, only_topics=args.topics)
     finally:
+        if bridge is not None:
+            if args.loop:
+                stop.set()
+            feeder.join()  # type: ignore[union-attr]
+            bridge.stop()
         for sig, handler in previous.items():
             signal.signal(sig, handler)
         rclpy.try_shutdown()
