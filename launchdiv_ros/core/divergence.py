@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -316,11 +316,13 @@ def divergence_sweep(
     method: Method = "held",
     *,
     keep_responses: bool = True,
+    progress: Callable[[int, int], None] | None = None,
 ) -> DivergenceSweep:
     """The paper's λ sweep: one gust response per λ (N) at α0 (rad), criterion at t_compare (s).
 
     Δt and end_time in s; reference_lambda λ_ref in N (> 0). Returns the runs, λ_div (N) by
     interpolation or None with a suggested range when the sweep does not bracket a change.
+    ``progress(done, total)`` is called after each λ (runs done of the sweep).
     """
     alpha0 = _check_alpha0(alpha0_rad)
     values = _lambda_values(lambda_values)
@@ -340,6 +342,8 @@ def divergence_sweep(
         )
         criterion = slope_criterion(response.time, response.local_incidence, alpha0, compare_time)
         runs.append(SweepRun(lam, criterion, response if keep_responses else None))
+        if progress is not None:
+            progress(len(runs), len(values))
     lambda_div = interpolate_lambda_div(runs)
     bracketed = lambda_div is not None
     return DivergenceSweep(
@@ -387,11 +391,13 @@ def alpha_study(
     compare_time: float,
     reference_lambda: float,
     method: Method = "held",
+    progress: Callable[[int, int], None] | None = None,
 ) -> AlphaStudy:
     """Repeat the λ sweep (N) for every gust angle α0 (rad); check the verdict does not move.
 
     Times in s, λ_ref in N. The response is linear in α0, so Δφ/α0 and λ_div must agree across α0
-    to round-off; the returned spreads say how close they are.
+    to round-off; the returned spreads say how close they are. ``progress(done, total)`` counts
+    runs over all the sweeps.
     """
     values = _lambda_values(lambda_values)
     alphas = [_check_alpha0(a) for a in alphas_rad]
@@ -409,8 +415,11 @@ def alpha_study(
             reference_lambda,
             method,
             keep_responses=False,
+            progress=None if progress is None else (
+                lambda done, _n, k=k: progress(k * len(values) + done, len(alphas) * len(values))
+            ),
         )
-        for alpha in alphas
+        for k, alpha in enumerate(alphas)
     )
     verdicts = {tuple(run.stable for run in sweep.runs) for sweep in sweeps}
     divs = [sweep.lambda_div for sweep in sweeps]

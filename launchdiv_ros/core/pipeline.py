@@ -9,7 +9,7 @@ modal basis); ``run_response`` and ``run_divergence`` then only step the modal s
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -103,6 +103,7 @@ def run_divergence(
     prepared: Prepared | None = None,
     method: Method = "held",
     with_alpha_study: bool = True,
+    progress: Callable[[int, int], None] | None = None,
 ) -> DivergenceReport:
     """Sweep λ (N; default analysis.lambda_values) at α0 (deg; default flight.alpha_deg), then
     the exact boundary and the α study. Times from vehicle.analysis (s)."""
@@ -112,13 +113,21 @@ def run_divergence(
     values = tuple(analysis.lambda_values if lambda_values is None else lambda_values)
     reference = float(vehicle.flight.reference_lambda)
     timing = (analysis.time_step, analysis.end_time, analysis.compare_time, reference)
-    sweep = divergence_sweep(ready.basis, ready.loads, values, alpha0, *timing, method)
+    study_count = len(analysis.alpha_study_deg) if with_alpha_study else 0
+    total = len(values) * (1 + study_count)  # progress(done, total) counts gust responses
+
+    def part(offset: int) -> Callable[[int, int], None] | None:
+        return None if progress is None else (lambda done, _n: progress(offset + done, total))
+
+    sweep = divergence_sweep(ready.basis, ready.loads, values, alpha0, *timing, method,
+                             progress=part(0))
     lambda_max = BOUNDARY_SEARCH_FACTOR * max(reference, max(values))
     boundary = stability_boundary(ready.basis, ready.loads, lambda_max)
     study = None
     if with_alpha_study and analysis.alpha_study_deg:
         alphas = [math.radians(a) for a in analysis.alpha_study_deg]
-        study = alpha_study(ready.basis, ready.loads, values, alphas, *timing, method)
+        study = alpha_study(ready.basis, ready.loads, values, alphas, *timing, method,
+                            progress=part(len(values)))
     return DivergenceReport(
         alpha_deg=degrees,
         compare_time=float(analysis.compare_time),
