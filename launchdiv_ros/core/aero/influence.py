@@ -152,16 +152,33 @@ def influence_block(points: FloatArray, corners: FloatArray, centroids: FloatArr
     Point (far-field) formulas everywhere, then the exact ones overwrite the near pairs
     (distance < FAR_FIELD_FACTOR · panel diameter). No Python loop over pairs.
     """
-    dx = points[:, 0, None] - centroids[None, :, 0]
-    dy = points[:, 1, None] - centroids[None, :, 1]
-    dz = points[:, 2, None] - centroids[None, :, 2]
-    r2 = dx * dx + dy * dy + dz * dz
-    # A point on a centroid (the panel's own control point) gets 0 here; the caller sets it.
-    inv_r = np.divide(1.0, np.sqrt(r2), out=np.zeros_like(r2), where=r2 > 0.0)
-    scaled = areas / _FOUR_PI
-    doublet = (dx * normals[:, 0] + dy * normals[:, 1] + dz * normals[:, 2]) * (inv_r**3 * scaled)
-    source = -scaled * inv_r if want_source else None
+    # In-place arithmetic on (M, P) arrays: the far field is memory-bound, so every pass counts.
+    dx = np.subtract.outer(points[:, 0], centroids[:, 0])
+    dy = np.subtract.outer(points[:, 1], centroids[:, 1])
+    dz = np.subtract.outer(points[:, 2], centroids[:, 2])
+    r2 = dx * dx
+    r2 += dy * dy
+    r2 += dz * dz
     near = r2 < (FAR_FIELD_FACTOR * diameters) ** 2
+    # A point on a centroid (the panel's own control point) is near; the caller sets it.
+    inv_r = np.sqrt(r2, out=r2)
+    np.divide(1.0, inv_r, out=inv_r, where=~near)
+    inv_r[near] = 0.0
+    scaled = areas / _FOUR_PI
+    dx *= normals[:, 0]
+    dy *= normals[:, 1]
+    dz *= normals[:, 2]
+    doublet = dx
+    doublet += dy
+    doublet += dz
+    doublet *= scaled
+    doublet *= inv_r
+    doublet *= inv_r
+    doublet *= inv_r
+    source = None
+    if want_source:
+        source = inv_r
+        source *= -scaled
     i, j = np.nonzero(near)
     if i.size:
         d_near, s_near = _near_exact(points[i], corners[j], centroids[j], normals[j])

@@ -58,8 +58,10 @@ def pressure_coefficient_isentropic(speed_squared: FloatArray, mach: float) -> F
         return 1.0 - q2
     m2 = mach * mach
     # base^k − 1 via expm1/log1p: exact to round-off even as M → 0 (no cancellation).
-    delta = np.maximum(0.5 * (GAMMA - 1.0) * m2 * (1.0 - q2), -1.0 + 1e-300)
-    return 2.0 / (GAMMA * m2) * np.expm1(GAMMA / (GAMMA - 1.0) * np.log1p(delta))
+    # Beyond the vacuum speed (base ≤ 0) Cp is the vacuum value −2/(γM²).
+    delta = np.maximum(0.5 * (GAMMA - 1.0) * m2 * (1.0 - q2), -1.0)
+    with np.errstate(divide="ignore"):
+        return 2.0 / (GAMMA * m2) * np.expm1(GAMMA / (GAMMA - 1.0) * np.log1p(delta))
 
 
 def isentropic_slope(speed_squared: FloatArray, mach: float) -> FloatArray:
@@ -231,8 +233,14 @@ def _panel_sigma(mesh: Any, base_model: str) -> FloatArray:
     return sigma
 
 
-def _assemble(mesh: Any, rows: IntArray, base_model: str) -> tuple[FloatArray, FloatArray]:
-    """Doublet matrix (rows × P, wakes folded in by Kutta) and source-driven RHS (rows × 2)."""
+def _assemble(mesh: Any, rows: IntArray, base_model: str,
+              images: IntArray | None = None) -> tuple[FloatArray, FloatArray]:
+    """Doublet matrix (wakes folded in by Kutta) and source-driven RHS (rows × 2).
+
+    With ``images`` (the mirror panel of every row panel, rows being the kept half) each block
+    is folded as it is built: column j of the half system is A[:, j] + A[:, image(j)], so only
+    the half matrix (rows × rows) is ever stored.
+    """
     centroids, normals, areas = mesh.centroids, mesh.normals, mesh.areas
     corners = mesh.corners
     diameters = _panel_diameters(corners)
@@ -244,7 +252,7 @@ def _assemble(mesh: Any, rows: IntArray, base_model: str) -> tuple[FloatArray, F
     tube_normals = np.cross(tube[:, 2] - tube[:, 0], tube[:, 3] - tube[:, 1])
     tube_normals /= np.maximum(np.linalg.norm(tube_normals, axis=1), 1e-300)[:, None]
     tube_centroids = tube.mean(axis=1)
-    matrix = np.empty((rows.size, n))
+    matrix = np.empty((rows.size, n if images is None else rows.size))
     rhs = np.empty((rows.size, 2))
     block = max(1, _BLOCK_ENTRIES // max(n, 1))
     for start in range(0, rows.size, block):
@@ -265,7 +273,13 @@ def _assemble(mesh: Any, rows: IntArray, base_model: str) -> tuple[FloatArray, F
                                        np.tile(tube_centroids, (m, 1)),
                                        np.tile(tube_normals, (m, 1))).reshape(m, t)
             rhs_block -= tube_source @ wake.tube_sigma
-        matrix[start:start + m] = doublet
+        if images is None:
+            matrix[start:start + m] = doublet
+        else:
+            folded = matrix[start:start + m]
+            np.take(doublet, rows, axis=1, out=folded)
+            distinct = images != rows
+            folded[:, distinct] += doublet[:, images[distinct]]
         rhs[start:start + m] = rhs_block
     return matrix, rhs
 
@@ -404,10 +418,8 @@ def unit_solution(mesh: Any, mach: float, *, use_symmetry: bool = True,
     reps = _symmetry_representatives(solved_mesh) if use_symmetry else None
     rows = np.arange(n) if reps is None else reps
     t0 = time.perf_counter()
-    matrix, rhs = _assemble(solved_mesh, rows, base_model)
-    if reps is not None:
-        mirror = np.asarray(solved_mesh.mirror_index, dtype=np.int64)[reps]
-        matrix = matrix[:, reps] + np.where(mirror != reps, 1.0, 0.0) * matrix[:, mirror]
+    images = None if reps is None else np.asarray(solved_mesh.mirror_index, dtype=np.int64)[reps]
+    matrix, rhs = _assemble(solved_mesh, rows, base_model, images)
     if base_model == BASE_STREAM_TUBE:
         # The dead-air region aft of the base continues the body's interior: μ_base = 0, so
         # the rim wake carries μ_side (Kutta with μ_lower = 0). Left free, a constant μ on the
