@@ -234,8 +234,12 @@ def test_cli_divergence_json_has_the_exact_keys(stand_in, capsys, tmp_path):
         assert run["phi_initial_rad"] == pytest.approx(math.radians(5.0), rel=1e-15)
     assert document["bracketed"] is True
     assert 30000.0 < document["lambda_div_N"] < 35000.0
+    from launchdiv_ros.cli.common import load_config
+
+    reference = load_config(str(SAMPLE_VEHICLE)).flight.reference_lambda
+    assert document["reference_lambda_N"] == reference
     assert document["margin_percent"] == pytest.approx(
-        100 * (document["lambda_div_N"] - 8000.0) / 8000.0, rel=1e-12
+        100 * (document["lambda_div_N"] - reference) / reference, rel=1e-12
     )
     assert set(document["stability_boundary"]) == {"lambda_N", "kind"}
     assert document["stability_boundary"]["kind"] in ("divergence", "flutter")

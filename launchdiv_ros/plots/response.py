@@ -64,11 +64,16 @@ def plot_divergence(
         left.text(0.05, 0.9, "not bracketed", transform=left.transAxes, color="tab:red")
     left.axvline(sweep.reference_lambda, color="tab:orange", ls=":",
                  label=f"λ_ref = {sweep.reference_lambda:.0f} N")
-    if boundary is not None and boundary.lambda_N is not None and (
-        lambdas.min() <= boundary.lambda_N <= lambdas.max()
-    ):
-        left.axvline(boundary.lambda_N, color="tab:purple", ls="-.",
-                     label=f"exact {boundary.kind} {boundary.lambda_N:.0f} N")
+    if boundary is not None and boundary.lambda_N is not None:
+        text = f"exact {boundary.kind} {boundary.lambda_N:.0f} N"
+        if lambdas.min() <= boundary.lambda_N <= lambdas.max():
+            left.axvline(boundary.lambda_N, color="tab:purple", ls="-.", label=text)
+        else:
+            left.text(0.02, 0.02, f"{text} (outside the sweep)", transform=left.transAxes,
+                      color="tab:purple", fontsize=8)
+    elif boundary is not None:
+        left.text(0.02, 0.02, "exact boundary: none found", transform=left.transAxes,
+                  color="tab:purple", fontsize=8)
     left.set_xlabel("divergence parameter λ = q∞·A_ref [N]")
     left.set_ylabel(f"Δφ at t = {sweep.compare_time:g} s [rad]")
     left.set_title(f"Slope criterion, α0 = {math.degrees(sweep.alpha0_rad):g}°")
