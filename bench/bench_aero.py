@@ -18,11 +18,9 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-
-from launchdiv_ros.core.aero.mesh import Resolution, mesh_vehicle  # noqa: E402
-from launchdiv_ros.core.aero.solver import clear_cache, solve_flow, unit_solution  # noqa: E402
-from launchdiv_ros.core.vehicle import load_vehicle  # noqa: E402
+from launchdiv_ros.core.aero.mesh import Resolution, mesh_vehicle
+from launchdiv_ros.core.aero.solver import clear_cache, solve_flow, unit_solution
+from launchdiv_ros.core.vehicle import load_vehicle
 
 SAMPLE = Path(__file__).resolve().parent.parent / "config" / "sample_vehicle.yaml"
 MEMORY_BUDGET = 8e9  # bytes
