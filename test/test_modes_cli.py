@@ -78,7 +78,7 @@ def test_check_with_json_keeps_stdout_one_document(capsys: pytest.CaptureFixture
 def test_failed_check_exits_1(capsys: pytest.CaptureFixture[str],
                               monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr("launchdiv_ros.cli.modes.compare_bases",
-                        lambda a, b: BasisComparison(1e-3, 1e-2, False, False))
+                        lambda a, b, **_: BasisComparison(1e-3, 1e-2, False, False))
     code, out, _ = run(capsys, str(SAMPLE), "--check")
     assert code == 1
     assert "FAILED" in out

@@ -337,3 +337,89 @@ def test_structure_like_protocol_accepts_plain_arrays() -> None:
     basis = modal_basis(plain)
     np.testing.assert_allclose(basis.frequencies[2:] ** 2,
                                fe_beam.fe_modes(plain).omega_squared[2:], rtol=1e-10)
+
+
+# --- beyond eigh: an extended-precision reference ------------------------------------------------
+
+LONG = np.longdouble
+
+
+def extended_count(s: Structure, shift: np.ndarray) -> np.ndarray:
+    """Eigenvalues of (K, M) below each shift, by block LDLᵀ in long double (an independent,
+    test-only Sturm count: eigh's low modes lose ~eps·ω²_max/ω² of relative accuracy)."""
+    n = s.x.size
+    L, e = np.diff(np.asarray(s.x, LONG)), np.asarray(s.flexural_rigidity, LONG)
+    kyy, kyp, kpp, kpf = 12 * e / L**3, 6 * e / L**2, 4 * e / L, 2 * e / L
+    base = np.zeros((n, 3), LONG)
+    base[:-1] += np.stack([kyy, kyp, kpp], -1)
+    base[1:] += np.stack([kyy, -kyp, kpp], -1)
+    m, j, sh = (np.asarray(v, LONG) for v in (s.mass, s.rotary_inertia, shift))
+    negatives = np.zeros(sh.size, dtype=int)
+    schur = np.zeros((3, sh.size), LONG)
+    for i in range(n):
+        a, b, c = base[i, 0] - m[i] * sh - schur[0], base[i, 1] - schur[1], \
+            base[i, 2] - j[i] * sh - schur[2]
+        det = a * c - b * b
+        negatives += (det < 0) + 2 * ((det > 0) & (a < 0))
+        if i < n - 1:
+            c00, c01, c10, c11 = -kyy[i], kyp[i], -kyp[i], kpf[i]
+            schur = np.stack([(c10 * c10 * a - 2 * c00 * c10 * b + c00 * c00 * c) / det,
+                              (c10 * c11 * a - (c00 * c11 + c10 * c01) * b + c00 * c01 * c) / det,
+                              (c11 * c11 * a - 2 * c01 * c11 * b + c01 * c01 * c) / det])
+    return negatives
+
+
+def extended_eigenvalues(s: Structure, guess: np.ndarray) -> np.ndarray:
+    numbers = np.arange(2, guess.size + 2)
+    lo, hi = np.asarray(guess * (1 - 1e-6), LONG), np.asarray(guess * (1 + 1e-6), LONG)
+    assert np.all(extended_count(s, lo) <= numbers) and np.all(extended_count(s, hi) > numbers)
+    for _ in range(70):
+        mid = (lo + hi) / 2
+        above = extended_count(s, mid) > numbers
+        hi, lo = np.where(above, mid, hi), np.where(above, lo, mid)
+    return ((lo + hi) / 2).astype(float)
+
+
+def test_tmm_beats_eigh_on_a_stiff_spectrum() -> None:
+    """ω² spread ~1e12: eigh's lowest modes are off by ~1e-6; the TMM stays near round-off."""
+    rng = np.random.default_rng(42)
+    n = 60
+    x = np.concatenate([[0.0], np.cumsum(rng.uniform(0.1, 1.0, n - 1))])
+    mass = 10 ** rng.uniform(0, 2, n)
+    s = Structure(x=x, mass=mass, rotary_inertia=mass * 1e-4,
+                  flexural_rigidity=10 ** rng.uniform(4, 7, n - 1))
+    basis = modal_basis(s)
+    w2 = basis.frequencies[2:] ** 2
+    spread = w2[-1] / w2[0]
+    assert spread > 1e10
+    reference = extended_eigenvalues(s, w2)
+    long_eps = float(np.finfo(LONG).eps)
+    tol = max(1e-10, 1e3 * long_eps * spread)
+    np.testing.assert_allclose(w2, reference, rtol=tol)
+    fe = fe_beam.fe_modes(s).omega_squared[2:]
+    assert np.max(np.abs(fe / reference - 1)) > 10 * np.max(np.abs(w2 / reference - 1))
+
+
+def test_tiny_rotary_inertia_all_modes() -> None:
+    """J = 1e-14 kg·m² (ω² spread ~1e19): every mode is still found, to round-off."""
+    x = np.linspace(0.2, 3.5, 10)
+    mass = np.linspace(3.0, 15.0, 10)
+    s = Structure(x=x, mass=mass, rotary_inertia=np.full(10, 1e-14),
+                  flexural_rigidity=np.full(9, 2.5e5))
+    basis = modal_basis(s)
+    assert basis.count == 20
+    w2 = basis.frequencies[2:] ** 2
+    np.testing.assert_allclose(w2, extended_eigenvalues(s, w2), rtol=1e-12)
+    # Nine modes of a practically massless-rotation model match the J = 0 model.
+    zero = modal_basis(Structure(x=x, mass=mass, rotary_inertia=np.zeros(10),
+                                 flexural_rigidity=np.full(9, 2.5e5)), count=9)
+    np.testing.assert_allclose(basis.frequencies[2:9], zero.frequencies[2:9], rtol=1e-9)
+
+
+def test_hopeless_rotary_inertia_is_a_clear_error() -> None:
+    x = np.linspace(0.2, 3.5, 10)
+    s = Structure(x=x, mass=np.full(10, 5.0), rotary_inertia=np.full(10, 1e-20),
+                  flexural_rigidity=np.full(9, 2.5e5))
+    assert modal_basis(s, count=9).count == 9  # the useful modes are fine
+    with pytest.raises(tmm.RootCountError, match="set them to 0"):
+        modal_basis(s)

@@ -12,6 +12,7 @@ import sys
 
 from launchdiv_ros.cli.common import add_config_argument, add_json_flag, load_config, print_json
 from launchdiv_ros.core.errors import InputError
+from launchdiv_ros.core.fe_beam import fe_modes
 from launchdiv_ros.core.modal import ModalBasis, compare_bases, modal_basis
 from launchdiv_ros.core.tmm import degrees_of_freedom
 
@@ -85,11 +86,14 @@ def run(args: argparse.Namespace) -> int:
         plot_modes(basis, args.plot, title=f"{vehicle.name}: free-free modes (TMM)")
         print(f"launchdiv: wrote {args.plot}", file=sys.stderr if args.json else sys.stdout)
     if args.check:
-        comparison = compare_bases(basis, modal_basis(structure, count, method="fe"))
+        top = float(fe_modes(structure).omega_squared[-1])  # sets eigh's own error
+        comparison = compare_bases(basis, modal_basis(structure, count, method="fe"),
+                                   omega_squared_max=top)
         ok = comparison.frequency_ok and comparison.shape_ok
         line = (f"check: TMM vs lumped FE (scipy eigh), largest relative difference: "
                 f"frequency {comparison.frequency:.3e}, shape {comparison.shape:.3e} "
-                f"({'ok' if ok else 'FAILED'}; tolerance 1e-8 on ω², 1e-6 on shapes)")
+                f"({'ok' if ok else 'FAILED'}; tolerance 1e-8 on ω² plus eigh's 1e3·eps·ω²_max, "
+                f"1e-6 on shapes)")
         # With --json, stdout carries exactly one JSON document: the check goes to stderr.
         print(line, file=sys.stderr if args.json else sys.stdout)
         if not ok:

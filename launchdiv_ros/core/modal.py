@@ -232,8 +232,14 @@ class BasisComparison:
     shape_ok: bool
 
 
-def compare_bases(a: ModalBasis, b: ModalBasis) -> BasisComparison:
-    """Compare two bases with the same modes (e.g. TMM against the FE check)."""
+def compare_bases(a: ModalBasis, b: ModalBasis, *,
+                  omega_squared_max: float | None = None) -> BasisComparison:
+    """Compare two bases with the same modes (e.g. TMM against the FE check).
+
+    ``omega_squared_max`` (rad²/s²) is the largest ω² of the whole FE model, which sets eigh's
+    absolute error; by default the largest of the compared modes (right for complete bases,
+    too strict for truncated ones: pass it then).
+    """
     if a.count != b.count or a.station_count != b.station_count:
         raise ValueError("bases of different size")
     wa, wb = a.frequencies[2:], b.frequencies[2:]
@@ -241,6 +247,8 @@ def compare_bases(a: ModalBasis, b: ModalBasis) -> BasisComparison:
         return BasisComparison(0.0, 0.0, True, True)
     rel = np.abs(wa / wb - 1.0)
     w2_max = max(float(np.max(wa)), float(np.max(wb))) ** 2
+    if omega_squared_max is not None:
+        w2_max = max(w2_max, float(omega_squared_max))
     allowed = CHECK_FREQUENCY_RTOL * wb**2 + 1e3 * np.finfo(float).eps * w2_max
     frequency_ok = bool(np.all(np.abs(wa**2 - wb**2) <= allowed))
     length = float(np.mean(np.diff(a.stations_x)))

@@ -220,6 +220,8 @@ class TransferModel:
         base[:-1] += np.stack([k_yy, k_yp, k_pp], -1)
         base[1:] += np.stack([k_yy, -k_yp, k_pp], -1)
         self._block_base = base[:, :, None]
+        #: Scale of K̃ / M̃ (dimensionless s) that bounds the count's round-off near s = 0.
+        self.stiffness_scale_nd = float(np.max(np.abs(base)) / np.max(self._mu))
         self._block_mass = np.stack([self._mu, np.zeros(n), self._iota], -1)[:, :, None]
         # Coupling C_j = K[(y_j, ψ_j), (y_{j+1}, ψ_{j+1})] = [[c00, c01], [c10, c11]]; the next
         # station's Schur term Cᵀ D⁻¹ C has numerators linear in (a, b, c) of D: this matrix.
@@ -393,8 +395,14 @@ class TransferModel:
         second shapes) the two smallest singular vectors give the two shapes.
         """
         s = np.asarray(s_nd, dtype=float).reshape(-1)
-        q_nose, r_nose = self._sweep(s, from_nose=True)
-        q_tail, r_tail = self._sweep(s, from_nose=False)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            q_nose, r_nose = self._sweep(s, from_nose=True)
+            q_tail, r_tail = self._sweep(s, from_nose=False)
+        if not (np.all(np.isfinite(q_nose)) and np.all(np.isfinite(q_tail))
+                and np.all(r_nose[:, [0, 2]] > 0.0) and np.all(r_tail[:, [0, 2]] > 0.0)):
+            raise RootCountError(
+                "a mode shape could not be propagated: its two start states became parallel in "
+                "floating point (rotary inertias many orders below m·L²? set them to 0)")
         # Best meeting station: W = [Q_nose, Q_tail] has singular values √(1 ± c_i), c_i those
         # of the 2×2 C = Q_noseᵀ Q_tail. The null vector is accurate to about σ₄/σ₃ of W; σ₄
         # comes from det W (Laplace expansion in the Plücker coordinates, no cancellation) and
@@ -639,12 +647,17 @@ def _isolate(model: TransferModel, target: int) -> tuple[FloatArray, FloatArray,
     s_hi = trial[reach[0]]
     # Just above the double zero root the count is 2; take the largest such point that the
     # round-off of the singular stiffness cannot blur (≥ 1e-15 of the top).
-    candidates = s_hi * 10.0 ** -np.arange(3.0, 16.0)
-    rigid = np.flatnonzero(model.count_below_nd(candidates) == 2)
+    # The count there is exact once s·m dominates the round-off of the stiffness, whose scale is
+    # K̃_max / μ_max (not the top of the spectrum, which tiny rotary inertias push up).
+    # (The trial grid already holds the candidates.)
+    floor = 1e-15 * model.stiffness_scale_nd
+    rigid = np.flatnonzero((counts == 2) & (trial <= 1e-3 * s_hi) & (trial >= floor))
     if rigid.size == 0:
-        raise RootCountError("cannot separate the two rigid-body modes from the elastic ones: "
-                             "the frequency spread exceeds the floating-point range")
-    s_lo = candidates[rigid[0]]
+        raise RootCountError(
+            "cannot separate the two rigid-body modes from the elastic ones: the lowest elastic "
+            "frequency is below the floating-point resolution of the stiffness (a span or a "
+            "rigidity many orders of magnitude from the others?)")
+    s_lo = trial[rigid[-1]]
     n_geo = int(np.ceil(np.log(s_hi / s_lo) / np.log(1.2))) + 1
     grid = np.union1d(np.geomspace(s_lo, s_hi, n_geo),
                       np.linspace(s_lo, s_hi, max(16, 2 * target)))
