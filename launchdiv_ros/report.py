@@ -564,8 +564,10 @@ def render_markdown(data: ReportData, figures: dict[str, Path],
     else:
         freq = (f", at ω = {boundary.frequency_rad_s:.6g} rad/s"
                 if boundary.frequency_rad_s else "")
-        lines += [f"λ = {boundary.lambda_N:.6g} N ({boundary.kind}{freq}). {boundary.reason}. "
-                  "This eigenvalue boundary and the paper's 15 ms slope criterion are different "
+        lines += [f"- **λ = {boundary.lambda_N:.6g} N** ({boundary.kind}{freq}): the smallest λ "
+                  "at which an eigenvalue of the coupled modal system gets a positive real part.",
+                  f"- How it was found: {boundary.reason}.",
+                  "- This eigenvalue boundary and the paper's 15 ms slope criterion are different "
                   "tests and need not agree.", ""]
     if sweep is not None and sweep.runs:
         lines += ["## Table 1 — slope criterion at t_compare", "",

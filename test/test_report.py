@@ -222,7 +222,7 @@ def test_report_writes_every_figure_and_the_tables(source, analysis, from_bag,
         assert f"| {run.lambda_N:g} |" in text and f"{run.criterion.delta_phi:+.4f}" in text
     for w in result.prepared.basis.frequencies[2:]:  # the frequency table
         assert f"| {w:.5g} |" in text
-    assert f"λ = {result.boundary.lambda_N:.6g} N ({result.boundary.kind}" in text
+    assert f"**λ = {result.boundary.lambda_N:.6g} N** ({result.boundary.kind}" in text
     for name, _ in report.FIGURES:
         assert f"]({name})" in text
 
