@@ -2,7 +2,7 @@
 
     ros2 launch launchdiv_ros launchdiv.launch.py [config:=vehicle.yaml] [out_dir:=bag_dir]
 
-Starts the four computing nodes and the recorder with config/params.yaml. Arguments:
+Starts the four computing nodes, viz_node and the recorder with config/params.yaml. Arguments:
   config:=<vehicle.yaml>  (default: the sample vehicle shipped with the package)
   out_dir:=<bag dir>      (default: rosbag2_<UTC time> in the working directory)
   params_file:=<params.yaml> (default: the installed config/params.yaml)
@@ -52,6 +52,8 @@ def generate_launch_description() -> LaunchDescription:
              output="screen"),
         Node(package=PACKAGE, executable="divergence_monitor_node",
              name="divergence_monitor_node", parameters=[params_file], output="screen"),
+        Node(package=PACKAGE, executable="viz_node", name="viz_node",
+             parameters=[params_file, overrides], output="screen"),
         Node(package=PACKAGE, executable="recorder_node", name="recorder",
              parameters=[params_file, {"out_dir": LaunchConfiguration("out_dir")}],
              output="screen"),
