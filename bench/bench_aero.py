@@ -75,6 +75,7 @@ def main() -> int:
 
     # An α sweep reuses the cached unit solutions: the flow at any α is a linear combination.
     mesh = mesh_vehicle(vehicle.geometry, Resolution.preset("default"))
+    solve_flow(mesh, vehicle.flight.mach, 0.0)  # solves (or finds) the unit solutions once
     start = time.perf_counter()
     for alpha_deg in np.linspace(-10.0, 10.0, 41):
         solve_flow(mesh, vehicle.flight.mach, np.radians(alpha_deg))

@@ -224,3 +224,15 @@ def test_compressibility_goethert_rule_for_the_normal_force():
     assert ratio > 1.0
     assert ratio == pytest.approx(predicted, abs=0.03)  # measured 1.063
     assert ratio < 1.0 + 0.5 * (1.0 / beta - 1.0)  # Cp/β would give 1.25
+
+
+def test_slender_body_grid_convergence():
+    """|C_Nα − 2| of the ogive–cylinder falls as the mesh is refined (≈ 1st order)."""
+    errors = []
+    for rings, circumferential in ((8, 12), (16, 16), (24, 24)):
+        mesh = nose_cylinder("tangent_ogive", nose_rings=rings, rings=rings,
+                             circumferential=circumferential)
+        errors.append(abs(panel_normal_force(solve_flow(mesh, 0.0, 0.0), mesh) - 2.0))
+    assert errors[0] > errors[1] > errors[2]
+    assert errors[0] / errors[2] > 2.5  # measured 0.0255, 0.0139, 0.0070
+    assert errors[2] < 0.01
