@@ -65,3 +65,23 @@ def test_run_divergence_reports_every_gust_response() -> None:
     quiet = run_divergence(vehicle, lambdas, prepared=stand_in_prepared(vehicle))
     np.testing.assert_array_equal([r.delta_phi for r in quiet.sweep.runs],
                                   [r.delta_phi for r in report.sweep.runs])
+
+
+def test_panel_solve_reports_the_influence_rows() -> None:
+    from launchdiv_ros.cli.common import SAMPLE_VEHICLE
+    from launchdiv_ros.core.aero import solver, vehicle_mesh
+    from launchdiv_ros.core.vehicle import load_vehicle
+
+    mesh = vehicle_mesh(load_vehicle(str(SAMPLE_VEHICLE)).geometry, "coarse")
+    solver.clear_cache()
+    calls: list[tuple[int, int]] = []
+    flow = solver.solve_flow(mesh, 0.3, 0.05, progress=lambda d, n: calls.append((d, n)))
+    done = [d for d, _ in calls]
+    total = calls[-1][1]
+    # every row once: strictly increasing up to the half system (symmetry) or the full one
+    assert done == sorted(set(done)) and done[-1] == total
+    assert total in (mesh.panel_count, mesh.panel_count // 2)
+    calls.clear()
+    again = solver.solve_flow(mesh, 0.3, 0.05, progress=lambda d, n: calls.append((d, n)))
+    assert calls == []  # a cache hit does no work and reports none
+    np.testing.assert_array_equal(again.cp, flow.cp)

@@ -79,12 +79,15 @@ def run(args: argparse.Namespace) -> int:
     if alpha == 0.0:
         raise InputError("--alpha-deg = 0: must be non-zero (the gust drives the response)")
     vehicle = load_config(args.config)
+    from launchdiv_ros.core.pipeline import prepare
     from launchdiv_ros.progress import Progress, progress_enabled
 
-    with Progress("gust responses", enabled=progress_enabled(json_output=args.json),
-                  unit="run") as bar:
+    shown = progress_enabled(json_output=args.json)
+    with Progress("panel solve", enabled=shown, unit="row") as bar:
+        prepared = prepare(vehicle, args.resolution, progress=bar.callback)
+    with Progress("gust responses", enabled=shown, unit="run") as bar:
         report = run_divergence(vehicle, lambdas, alpha, args.resolution, method=args.method,
-                                progress=bar.callback)
+                                prepared=prepared, progress=bar.callback)
     if args.plot:
         from launchdiv_ros.plots.response import plot_divergence
 

@@ -33,16 +33,18 @@ class Prepared:
     basis: Any  # launchdiv_ros.core.modal.ModalBasis
 
 
-def prepare(vehicle: Any, resolution: str = "default", mach: float | None = None) -> Prepared:
+def prepare(vehicle: Any, resolution: str = "default", mach: float | None = None,
+            progress: Callable[[int, int], None] | None = None) -> Prepared:
     """Panel-method station loads (at ``mach``, default the flight Mach) and the modal basis
     (``vehicle.analysis.modes`` modes, rigid two first) of a vehicle; checks they share stations.
+    ``progress(done, total)``: the panel solve's influence rows assembled.
     """
     # Imported here: the aerodynamics and the TMM are separate pillars, and the response core
     # must stay importable (and testable on analytic bases) without them.
     from launchdiv_ros.core.aero import station_loads
     from launchdiv_ros.core.modal import modal_basis
 
-    loads = station_loads(vehicle, mach=mach, resolution=resolution)
+    loads = station_loads(vehicle, mach=mach, resolution=resolution, progress=progress)
     basis = modal_basis(vehicle.structure, count=vehicle.analysis.modes)
     check_inputs(basis, loads)
     return Prepared(loads=loads, basis=basis)

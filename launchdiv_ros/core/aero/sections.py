@@ -12,6 +12,7 @@ Units: x in m from the nose tip, z up; C_Nα,j per rad on λ = q∞·A_ref; C_m�
 from __future__ import annotations
 
 from collections import OrderedDict
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -66,12 +67,13 @@ class SectionalSlopes:
 
 def sectional_slopes(mesh: PanelMesh, stations_x: FloatArray, length: float, mach: float,
                      reference_area: float, reference_length: float,
-                     *, pressure_rule: str = "isentropic") -> SectionalSlopes:
+                     *, pressure_rule: str = "isentropic",
+                     progress: Callable[[int, int], None] | None = None) -> SectionalSlopes:
     """C_Nα,j and C_mα,j of every structural segment (module docstring for units and signs).
 
     ``pressure_rule``: ``isentropic`` (paper Eq. 2, the default) or ``linear`` (−2u/U).
     """
-    flow = solve_flow(mesh, mach, 0.0)
+    flow = solve_flow(mesh, mach, 0.0, progress=progress)
     dcp = flow.dcp_dalpha if pressure_rule == "isentropic" else flow.dcp_dalpha_linear
     if pressure_rule not in ("isentropic", "linear"):
         from launchdiv_ros.core.errors import InputError
@@ -98,16 +100,18 @@ def sectional_slopes(mesh: PanelMesh, stations_x: FloatArray, length: float, mac
     return SectionalSlopes(loads, flow, segment)
 
 
-def station_loads(vehicle: Any, mach: float | None = None, resolution: str = "default"
-                  ) -> StationLoads:
+def station_loads(vehicle: Any, mach: float | None = None, resolution: str = "default",
+                  progress: Callable[[int, int], None] | None = None) -> StationLoads:
     """Per-station aerodynamic load slopes of ``vehicle`` from the panel method.
 
     ``mach``: free-stream Mach number (default ``vehicle.flight.mach``; M ≥ 1 raises
     UnsupportedError); ``resolution``: ``coarse`` | ``default`` | ``fine``. Cached: repeated
-    calls with the same geometry, resolution and Mach do not solve again.
+    calls with the same geometry, resolution and Mach do not solve again. ``progress(done,
+    total)``: influence-matrix rows assembled during a solve.
     """
     mesh = vehicle_mesh(vehicle.geometry, resolution)
     m = float(vehicle.flight.mach if mach is None else mach)
     slopes = sectional_slopes(mesh, vehicle.structure.x, vehicle.geometry.length, m,
-                              float(vehicle.reference.area), float(vehicle.reference.diameter))
+                              float(vehicle.reference.area), float(vehicle.reference.diameter),
+                              progress=progress)
     return slopes.loads

@@ -22,6 +22,7 @@ from __future__ import annotations
 import hashlib
 import time
 from collections import OrderedDict
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -234,7 +235,9 @@ def _panel_sigma(mesh: Any, base_model: str) -> FloatArray:
 
 
 def _assemble(mesh: Any, rows: IntArray, base_model: str,
-              images: IntArray | None = None) -> tuple[FloatArray, FloatArray]:
+              images: IntArray | None = None,
+              progress: Callable[[int, int], None] | None = None,
+              ) -> tuple[FloatArray, FloatArray]:
     """Doublet matrix (wakes folded in by Kutta) and source-driven RHS (rows × 2).
 
     With ``images`` (the mirror panel of every row panel, rows being the kept half) each block
@@ -281,6 +284,8 @@ def _assemble(mesh: Any, rows: IntArray, base_model: str,
             distinct = images != rows
             folded[:, distinct] += doublet[:, images[distinct]]
         rhs[start:start + m] = rhs_block
+        if progress is not None:  # rows assembled so far: the slow part of a fine mesh
+            progress(start + m, rows.size)
     return matrix, rhs
 
 
@@ -397,11 +402,13 @@ def _check_mesh(mesh: Any) -> None:
 
 
 def unit_solution(mesh: Any, mach: float, *, use_symmetry: bool = True,
-                  base_model: str = BASE_STREAM_TUBE) -> UnitSolution:
+                  base_model: str = BASE_STREAM_TUBE,
+                  progress: Callable[[int, int], None] | None = None) -> UnitSolution:
     """Solve (or fetch from the cache) the axial and normal unit problems of ``mesh`` at M.
 
     ``use_symmetry`` solves the half system (one panel of each y → −y mirror pair) when the
     mesh's ``mirror_index`` is a valid image map; ``base_model`` is one of BASE_MODELS.
+    ``progress(done, total)``: influence-matrix rows assembled (not called on a cache hit).
     """
     mach = _validate_mach(mach)
     if base_model not in BASE_MODELS:
@@ -419,7 +426,7 @@ def unit_solution(mesh: Any, mach: float, *, use_symmetry: bool = True,
     rows = np.arange(n) if reps is None else reps
     t0 = time.perf_counter()
     images = None if reps is None else np.asarray(solved_mesh.mirror_index, dtype=np.int64)[reps]
-    matrix, rhs = _assemble(solved_mesh, rows, base_model, images)
+    matrix, rhs = _assemble(solved_mesh, rows, base_model, images, progress)
     if base_model == BASE_STREAM_TUBE:
         # The dead-air region aft of the base continues the body's interior: μ_base = 0, so
         # the rim wake carries μ_side (Kutta with μ_lower = 0). Left free, a constant μ on the
@@ -477,7 +484,8 @@ def _pitching_moment(force: FloatArray, points: FloatArray, reference: FloatArra
 
 def solve_flow(mesh: Any, mach: float, alpha_rad: float,
                moment_reference: tuple[float, float, float] = (0.0, 0.0, 0.0),
-               *, use_symmetry: bool = True, base_model: str = BASE_STREAM_TUBE) -> FlowSolution:
+               *, use_symmetry: bool = True, base_model: str = BASE_STREAM_TUBE,
+               progress: Callable[[int, int], None] | None = None) -> FlowSolution:
     """The flow about ``mesh`` at Mach ``mach`` (0 ≤ M < 1) and incidence ``alpha_rad`` (rad).
 
     Raises UnsupportedError for M ≥ 1 and MeshError for a degenerate mesh. Cached by mesh
@@ -485,7 +493,8 @@ def solve_flow(mesh: Any, mach: float, alpha_rad: float,
     """
     if not np.isfinite(alpha_rad):
         raise InputError(f"alpha_rad = {alpha_rad!r}: must be finite")
-    unit = unit_solution(mesh, mach, use_symmetry=use_symmetry, base_model=base_model)
+    unit = unit_solution(mesh, mach, use_symmetry=use_symmetry, base_model=base_model,
+                         progress=progress)
     velocity = unit.total_velocity(alpha_rad)
     speed2 = np.einsum("pk,pk->p", velocity, velocity)
     cp = pressure_coefficient_isentropic(speed2, unit.mach)
