@@ -60,8 +60,13 @@ def run(args: argparse.Namespace) -> int:
     mach = _checked_mach(args.mach, vehicle.flight.mach)
     alpha_deg = _checked_alpha(args.alpha_deg, vehicle.flight.alpha_deg)
     mesh = vehicle_mesh(vehicle.geometry, args.resolution)
-    slopes = sectional_slopes(mesh, vehicle.structure.x, vehicle.geometry.length, mach,
-                              float(vehicle.reference.area), float(vehicle.reference.diameter))
+    from launchdiv_ros.progress import Progress, progress_enabled
+
+    with Progress("panel solve", enabled=progress_enabled(json_output=args.json),
+                  unit="row") as bar:
+        slopes = sectional_slopes(mesh, vehicle.structure.x, vehicle.geometry.length, mach,
+                                  float(vehicle.reference.area),
+                                  float(vehicle.reference.diameter), progress=bar.callback)
     loads = slopes.loads
     document = {
         "mach": mach,
