@@ -241,6 +241,10 @@ def test_double_root_gives_two_mass_orthonormal_shapes() -> None:
     plane = fe.shapes[-2:]
     projector = plane.T @ np.linalg.pinv(plane.T)
     np.testing.assert_allclose(projector @ phi.T, phi.T, atol=1e-8)
+    # Asking for 7 modes cuts through the double root: exactly 7, still orthonormal.
+    cut = modal_basis(s, count=7)
+    assert cut.count == 7
+    np.testing.assert_allclose(cut.generalised_mass(s), np.eye(7), atol=1e-9)
 
 
 @pytest.mark.parametrize("offset", [1e-12, 1e-9, 1e-6])

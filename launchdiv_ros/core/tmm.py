@@ -12,18 +12,25 @@ Numerics, and why:
 * The frequency determinant Δ(ω) = U₃₁U₄₂ − U₃₂U₄₁ is the (M, V) Plücker coordinate of the
   2-plane spanned by the two free-end start vectors. Propagating the six 2×2 minors with the
   second compound of each transfer matrix (the compound-matrix method) and renormalising them
-  to unit length at every station never overflows and never forms the cancelling difference
-  of two huge products, so the scaled Δ keeps its sign and its roots for 400+ stations.
+  never overflows and never forms the cancelling difference of two huge products, so the
+  scaled Δ keeps its sign and its roots for 400+ stations. dΔ/dω² is propagated alongside.
 * Roots are isolated with an exact eigenvalue count (Sylvester inertia of the dynamic stiffness
   K − ω²M by a block LDLᵀ: the Wittrick–Williams count with J₀ = 0, since a massless span has
-  no clamped–clamped natural frequencies). Every count interval holding one root is refined on
-  Δ by safeguarded Newton (rtsafe: Newton inside the bracket, bisection otherwise, the bracket
-  kept by the sign of Δ; quadratic where Brent is superlinear). A count that does not reach
-  the known degrees of freedom, or a bracket without a sign change, raises
-  :class:`RootCountError`: no root is ever dropped quietly.
-* Mode shapes come from the same propagation with Gram–Schmidt renormalisation of the two
-  state columns at each station (Conte's method): the null vector of the final 2×2 (M, V) block
-  is carried back through the stored triangular factors.
+  no clamped–clamped natural frequencies), so two roots however close are never merged. Each
+  count interval holding one root is refined on Δ by safeguarded Newton with Maehly deflation
+  (the Ehrlich–Aberth correction: Newton inside the bracket, bisection otherwise, the bracket
+  kept by the sign of Δ). Roots with a neighbour closer than 1e-6 (relative), where Δ loses
+  about eps/gap of accuracy, are re-located by bisection on the count; an interval where the
+  count rises by two within round-off is a double root. The found roots are checked against
+  the count numbering: a missing root, a count that does not reach the degrees of freedom
+  (2N with every J > 0, N + #(J > 0) in general) or a non-monotonic count raises
+  :class:`RootCountError`; no root is ever dropped quietly.
+* Mode shapes: two-sided orthonormalised shooting (Conte's method from each free end). The
+  planes of states satisfying the nose and the tail conditions meet at the best station, the
+  null vector of [Q_nose, Q_tail] gives the mode there, and it is carried back to both ends
+  through the stored triangular factors. Shapes of a cluster of close roots (gap < 1e-6) are
+  rotated within their plane by Rayleigh–Ritz (mass and strain-energy products) so they are
+  M- and K-orthogonal.
 """
 
 from __future__ import annotations
@@ -43,7 +50,8 @@ _PAIRS = ((0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3))
 _MV = 5
 #: Relative width below which an interval whose count rises by 2 is taken as a double root.
 _CLUSTER_WIDTH = 64.0 * np.finfo(float).eps
-#: Largest accepted end residual |[M, V]_N| / |Z| of a mode shape (dimensionless state).
+#: Largest accepted mismatch of the nose and tail solutions of a mode shape, relative to its
+#: largest state component (dimensionless state).
 _RESIDUAL_LIMIT = 1e-6
 
 
@@ -147,8 +155,9 @@ class ModeStates:
     """States of the modes at given frequencies, SI units, shape (K, N) each.
 
     ``moment`` and ``shear`` are taken just aft of each station (Z_j⁺, the fore end of span j);
-    at the last station they are the free-end residual, ideally 0. ``residual`` is the
-    dimensionless end residual |[M̃, Ṽ]_N| / max_j |Z̃_j| of each mode.
+    at the last station they are 0 (the free end, exact by construction). ``residual`` is the
+    mismatch of the nose-side and tail-side solutions where they meet, relative to the largest
+    dimensionless state component of the mode (round-off for a true mode).
     """
 
     deflection: FloatArray
@@ -186,7 +195,6 @@ class TransferModel:
         self._iota = inertia / (self.mass_ref * self.length_ref**2)
         ell = spans / self.length_ref
         e = rigidity / self.rigidity_ref
-        self._ell, self._e = ell, e
         # Dimensionless field matrices, one per span (Z̃ = [y/L, ψ, M L/EI, V L²/EI]_ref).
         fields = np.zeros((ell.size, 4, 4))
         fields[:, [0, 1, 2, 3], [0, 1, 2, 3]] = 1.0
@@ -527,7 +535,7 @@ def _bisect_on_count(model: TransferModel, lo: FloatArray, hi: FloatArray,
                      below: NDArray[np.int64]) -> FloatArray:
     """Shrink [lo, hi] around the eigenvalue number ``below`` with the count alone."""
     lo, hi = lo.copy(), hi.copy()
-    for _ in range(2100):
+    for _ in range(1100):  # ≥ the bisections from the largest to the smallest float
         open_ = hi - lo > 2.0 * np.finfo(float).eps * hi
         if not np.any(open_):
             break
@@ -740,8 +748,11 @@ def elastic_modes(structure: StructureLike, count: int,
         refined[fallback] = _bisect_on_count(model, a[single][fallback], b[single][fallback],
                                              ca[single][fallback])
     roots[single] = refined
-    _polish_close_roots(model, roots, a, b, ca, single)
     roots[~single] = 0.5 * (a[~single] + b[~single])
+    _polish_close_roots(model, roots, a, b, ca, single)
+    # The count interval is authoritative: every root must lie in its own.
+    if not np.all((roots >= a) & (roots <= b)):
+        raise RootCountError("a refined root left its count interval")
     # Expand to one entry per eigenvalue number and check the numbering is complete.
     numbers = np.concatenate([np.arange(lo, hi) for lo, hi in zip(ca, cb, strict=True)])
     owner = np.repeat(np.arange(a.size), cb - ca)
@@ -766,14 +777,17 @@ def elastic_modes(structure: StructureLike, count: int,
     # The pairs were stacked [first shapes…, second shapes…]: re-interleave by frequency.
     states = ModeStates(*(values[order] for values in states.arrays()))
     states = _separate_clusters(states, s_all[order], structure)
+    # A double root straddling the requested count contributes one shape too many: keep
+    # ``count`` (the last is then one of the two, equally valid, shapes of that root).
+    keep = order[:count]
+    states = ModeStates(*(values[:count] for values in states.arrays()))
     if np.any(~(states.residual < _RESIDUAL_LIMIT)):
         worst = float(np.nanmax(states.residual))
-        raise RootCountError(f"a mode shape misses the free-end condition (residual {worst:.2e})")
-    # The count interval is authoritative: a refined root outside it means a wrong sign change.
+        raise RootCountError(f"a mode shape misses the matching condition (residual {worst:.2e})")
     if np.any(s_all <= 0.0):
         raise RootCountError("a non-positive elastic root was found")
-    omega = np.sqrt(s_all[order] * model.s_ref)
-    return ElasticModes(omega, states, double[order])
+    omega = np.sqrt(s_all[keep] * model.s_ref)
+    return ElasticModes(omega, states, double[keep])
 
 
 #: Roots closer than this (relative) are treated as one cluster: each shape alone is only
