@@ -98,7 +98,7 @@ def test_closed_body_carries_no_net_normal_force():
     flow = solve_flow(mesh, 0.0, 0.0)
     nose = mesh.centroids[:, 0] < NOSE
     assert panel_normal_force(flow, mesh, nose) > 1.8
-    assert abs(panel_normal_force(flow, mesh)) < 0.02  # vs 2: measured 1e-3
+    assert abs(panel_normal_force(flow, mesh)) < 0.02  # vs 2: measured 0.008
     assert abs(flow.force_on_q[2]) < 0.02 * S_REF
 
 
@@ -142,7 +142,7 @@ def test_fins_against_barrowman_with_interference(sample, sample_slopes):
     cn_fins = float(force[fins].sum() / sample.reference.area)
     assert cn_fins == pytest.approx(estimate.cn_alpha, rel=0.15)  # measured −6 % (−2.5 % fine)
     x_cp = float(np.sum(force[fins] * mesh.centroids[fins, 0]) / np.sum(force[fins]))
-    assert x_cp == pytest.approx(estimate.x_cp, abs=0.1 * f.root_chord)  # measured 0.6 mm
+    assert x_cp == pytest.approx(estimate.x_cp, abs=0.1 * f.root_chord)  # measured 0.9 mm
 
 
 def test_sample_station_slopes_sum_to_the_totals(sample, sample_slopes):
@@ -222,7 +222,7 @@ def test_compressibility_goethert_rule_for_the_normal_force():
     f6 = fin_set(4, 0.24, 0.12, 0.16, 0.12, 3.42, 2 * RADIUS, RADIUS, mach=mach)
     predicted = (2.0 + f6.cn_alpha) / (2.0 + f0.cn_alpha)  # 1.045
     assert ratio > 1.0
-    assert ratio == pytest.approx(predicted, abs=0.03)  # measured 1.063
+    assert ratio == pytest.approx(predicted, abs=0.03)  # measured 1.060
     assert ratio < 1.0 + 0.5 * (1.0 / beta - 1.0)  # Cp/β would give 1.25
 
 

@@ -140,7 +140,7 @@ def test_spheroid_surface_potential(spheroid_flow):
     c = mesh.centroids
     exact = k1 * math.cos(alpha) * (c[:, 0] - a) + k2 * math.sin(alpha) * c[:, 2]
     error = np.max(np.abs(flow.mu - exact))
-    assert error < 0.01 * b  # measured 0.37 % of b
+    assert error < 0.006 * b  # measured 0.21 % of b
 
 
 def test_spheroid_surface_velocity(spheroid_flow):
@@ -155,8 +155,8 @@ def test_spheroid_surface_velocity(spheroid_flow):
     error = np.linalg.norm(flow.velocity - exact, axis=1)
     # Away from the poles (where the ring of triangles is one-sided) the fit is central.
     body = np.abs(c[:, 0] - a) < 0.9 * a
-    assert np.max(error[body]) < 0.02  # measured 0.8 %
-    assert np.sqrt(np.mean(error**2)) < 0.02
+    assert np.max(error[body]) < 0.01  # measured 0.44 %
+    assert np.sqrt(np.mean(error**2)) < 0.025  # measured 1.5 % (the pole triangles dominate)
 
 
 def test_spheroid_zero_force_and_munk_moment(spheroid_flow):
@@ -168,8 +168,8 @@ def test_spheroid_zero_force_and_munk_moment(spheroid_flow):
     assert abs(flow.force_on_q[2]) < 0.01 * 2.0 * frontal * alpha
     assert abs(flow.normal_force_slope_on_q) < 0.01 * 2.0 * frontal
     munk = volume * (k2 - k1) * math.sin(2.0 * alpha)
-    assert flow.pitching_moment_on_q == pytest.approx(munk, rel=0.03)  # measured 1.2 %
-    assert flow.pitching_moment_slope_on_q == pytest.approx(2.0 * volume * (k2 - k1), rel=0.03)
+    assert flow.pitching_moment_on_q == pytest.approx(munk, rel=0.01)  # measured 0.17 %
+    assert flow.pitching_moment_slope_on_q == pytest.approx(2.0 * volume * (k2 - k1), rel=0.01)
 
 
 def test_goethert_sphere_is_the_stretched_spheroid():
@@ -187,7 +187,7 @@ def test_goethert_sphere_is_the_stretched_spheroid():
     g = np.array([1.0 + k1, 0.0, 0.0])
     u_stretched = (g - (n @ g)[:, None] * n)[:, 0] - 1.0
     exact = -2.0 * u_stretched / beta**2
-    assert np.max(np.abs(flow.cp_linear - exact)) < 0.03  # measured 0.012
+    assert np.max(np.abs(flow.cp_linear - exact)) < 0.02  # measured 0.009
     equator = np.argmin(np.abs(mesh.centroids[:, 0] - 1.0))
     assert flow.cp_linear[equator] == pytest.approx(-1.1203, abs=0.03)
     # The rule is not Cp_inc/β: the incompressible sphere's −1.25 over β would be −1.443.
