@@ -94,10 +94,15 @@ class FoxgloveBridge:
                 bridge._resend_latched(channel.topic)
 
         self._context = foxglove.Context()
-        self._server = foxglove.start_server(
-            name=self.name, host=self.host, port=self.requested_port, context=self._context,
-            server_listener=_Listener(), message_backlog_size=1 << 16,
-        )
+        try:
+            self._server = foxglove.start_server(
+                name=self.name, host=self.host, port=self.requested_port,
+                context=self._context, server_listener=_Listener(),
+                message_backlog_size=1 << 16,
+            )
+        except RuntimeError as err:  # the SDK's FoxgloveError: a port in use, a bad address
+            raise ConfigError("--foxglove", f"{self.host}:{self.requested_port}",
+                              f"cannot listen there ({err})") from None
         return self.port
 
     @property

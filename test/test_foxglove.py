@@ -171,6 +171,8 @@ def test_bad_host_and_port_are_refused() -> None:
         FoxgloveBridge(host="not a host")
     with pytest.raises(ConfigError, match="--foxglove"):
         FoxgloveBridge(port=70000)
+    with FoxgloveBridge(port=0) as taken, pytest.raises(ConfigError, match="cannot listen"):
+        FoxgloveBridge(port=taken.port).start()
 
 
 def _write_bag(path: Path, messages: list[JointState]) -> None:
