@@ -21,6 +21,7 @@ from numpy.typing import NDArray
 
 from launchdiv_ros.core.aero.mesh import PanelMesh, Resolution, mesh_vehicle
 from launchdiv_ros.core.aero.solver import FlowSolution, solve_flow
+from launchdiv_ros.core.errors import InputError
 from launchdiv_ros.core.loads import StationLoads
 
 FloatArray = NDArray[np.float64]
@@ -73,12 +74,10 @@ def sectional_slopes(mesh: PanelMesh, stations_x: FloatArray, length: float, mac
 
     ``pressure_rule``: ``isentropic`` (paper Eq. 2, the default) or ``linear`` (−2u/U).
     """
+    if pressure_rule not in ("isentropic", "linear"):
+        raise InputError(f"pressure_rule = {pressure_rule!r}: must be isentropic or linear")
     flow = solve_flow(mesh, mach, 0.0, progress=progress)
     dcp = flow.dcp_dalpha if pressure_rule == "isentropic" else flow.dcp_dalpha_linear
-    if pressure_rule not in ("isentropic", "linear"):
-        from launchdiv_ros.core.errors import InputError
-
-        raise InputError(f"pressure_rule = {pressure_rule!r}: must be isentropic or linear")
     x = np.asarray(stations_x, dtype=float)
     edges = segment_edges(x, length)
     force = -(dcp * mesh.areas)[:, None] * mesh.normals  # ∂F/∂α / q∞ per panel, m²
