@@ -45,6 +45,7 @@ NODE_NAME = "divergence_monitor_node"
 # Samples of a run whose run info has not arrived yet are held (the two topics have no joint
 # order); beyond this many the oldest are dropped and counted.
 PENDING_LIMIT = 2 * topics.STATE_DEPTH
+DRAIN_LIMIT = 1000
 # A stamp is on the step grid when within this fraction of Δt of i·Δt (stamps carry ns).
 GRID_TOLERANCE = 1e-3
 
@@ -93,7 +94,7 @@ class DivergenceMonitorNode(Node):
         )
         self.sweep: SweepTracker | None = None
         self.runs: dict[str, RunTracker] = {}
-        self._pending: dict[str, deque[JointState]] = {}
+        self._pending: dict[str, deque[messages.RawState]] = {}
         self._pending_count = 0
         self.dropped_pending = 0
         self.malformed = 0
@@ -111,8 +112,9 @@ class DivergenceMonitorNode(Node):
             DiagnosticStatus, topics.RUN_INFO, self._on_run_info,
             topics.qos_profile(topics.RUN_INFO),
         )
-        self.create_subscription(
-            JointState, topics.STATE, self._on_state, topics.qos_profile(topics.STATE)
+        # raw: the monitor parses only stamp, frame_id and effort (messages.parse_state_cdr).
+        self._state_subscription = self.create_subscription(
+            JointState, topics.STATE, self._on_state, topics.qos_profile(topics.STATE), raw=True
         )
         self._publish_unstable(False)
         self.create_timer(0.05, self._check_stale)
@@ -163,16 +165,35 @@ class DivergenceMonitorNode(Node):
 
     # --- samples ------------------------------------------------------------
 
-    def _on_state(self, msg: JointState) -> None:
-        self.received += 1
-        run_id = str(msg.header.frame_id)
-        tracker = self.runs.get(run_id)
-        if tracker is None:
-            self._hold(run_id, msg)
-            return
-        self._feed(tracker, msg)
+    def _on_state(self, data: bytes) -> None:
+        # One executor round trip per message caps rclpy near a few thousand messages/s; drain
+        # what is already queued in the same callback (the 10 kHz stream needs it).
+        self._take_state(data)
+        subscription = self._state_subscription
+        for _ in range(DRAIN_LIMIT):
+            try:
+                with subscription.handle:
+                    taken = subscription.handle.take_message(subscription.msg_type, True)
+            except RuntimeError:
+                return  # the context is shutting down (SIGINT while draining a backlog)
+            if taken is None:
+                return
+            self._take_state(taken[0])
 
-    def _hold(self, run_id: str, msg: JointState) -> None:
+    def _take_state(self, data: bytes) -> None:
+        self.received += 1
+        try:
+            state = messages.parse_state_cdr(data)
+        except InputError as err:
+            self._skip(topics.STATE, err)
+            return
+        tracker = self.runs.get(state.run_id)
+        if tracker is None:
+            self._hold(state.run_id, state)
+            return
+        self._feed(tracker, state)
+
+    def _hold(self, run_id: str, msg: messages.RawState) -> None:
         queue = self._pending.setdefault(run_id, deque())
         queue.append(msg)
         self._pending_count += 1
@@ -184,16 +205,16 @@ class DivergenceMonitorNode(Node):
             if not self._pending[oldest]:
                 del self._pending[oldest]
 
-    def _feed(self, tracker: RunTracker, msg: JointState) -> None:
+    def _feed(self, tracker: RunTracker, state: messages.RawState) -> None:
         info = tracker.info
         try:
-            alpha = messages.state_incidence(msg)
+            alpha = messages.raw_state_incidence(state)
             if info.station_count and alpha.size != info.station_count:
                 raise messages.MalformedMessageError(
                     f"{topics.STATE} effort has {alpha.size} values: the run has "
                     f"{info.station_count} stations"
                 )
-            stamp = messages.state_time(msg)
+            stamp = state.t
             index = round(stamp / info.time_step_s)
             if abs(stamp - index * info.time_step_s) > GRID_TOLERANCE * info.time_step_s:
                 raise messages.MalformedMessageError(

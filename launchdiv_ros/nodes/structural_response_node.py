@@ -390,6 +390,9 @@ class StructuralResponseNode(Node):
         names = self._names
         publish = self.state_publisher.publish
         sample = stepper.current()
+        msg = messages.state_to_message(
+            run_id, sample.t, sample.y, sample.ydot, sample.alpha, names
+        )
         for i in range(steps + 1):
             if i:
                 sample = stepper.step()
@@ -402,7 +405,7 @@ class StructuralResponseNode(Node):
             if self._stop.is_set():
                 return
             publish(messages.state_to_message(
-                run_id, sample.t, sample.y, sample.ydot, sample.alpha, names
+                run_id, sample.t, sample.y, sample.ydot, sample.alpha, names, msg
             ))  # fmt: skip
         if not np.all(np.isfinite(sample.alpha)):
             self.get_logger().warning(f"{run_id}: the response is not finite at the end")
