@@ -11,9 +11,9 @@ run so the machine's load cancels. Targets (issue 4): default resolution ≥ 200
 from __future__ import annotations
 
 import argparse
-import resource
 import sys
 import time
+import tracemalloc
 from pathlib import Path
 
 import numpy as np
@@ -83,18 +83,29 @@ def main() -> int:
           f"{time.perf_counter() - start:.3f} s")
 
     # Memory: the folded half matrix (P/2)² float64 = 2 P² bytes is the only O(P²) store (LU
-    # works in place); an assembly block is bounded (_BLOCK_ENTRIES × ~12 arrays × 8 B).
-    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024.0
-    largest = max(r[1] for r in rows)
-    block_bytes = 1.5e6 * 12 * 8
-    overhead = peak - 2.0 * largest**2
-    max_panels = int(((MEMORY_BUDGET - max(overhead, 0.0) - block_bytes) / 2.0) ** 0.5)
+    # works in place); an assembly block is bounded (_BLOCK_ENTRIES entries × ~12 arrays).
+    # tracemalloc sees numpy's buffers.
+    sizes, peaks = [], []
+    for name in names[-2:]:
+        mesh = mesh_vehicle(vehicle.geometry, Resolution.preset(name))
+        clear_cache()
+        tracemalloc.start()
+        unit_solution(mesh, vehicle.flight.mach)
+        peaks.append(tracemalloc.get_traced_memory()[1])
+        tracemalloc.stop()
+        sizes.append(mesh.panel_count)
+        print(f"peak traced memory of one solve, {name} ({mesh.panel_count} panels): "
+              f"{peaks[-1] / 1e9:.3f} GB")
+    # The O(P²) store is exactly the half matrix: 8 bytes × (P/2)² = 2·P²; the rest is the
+    # bounded assembly block, measured as the remainder at the largest mesh.
+    a = 2.0
+    b = max(peaks[-1] - a * sizes[-1] ** 2, 0.0)
+    max_panels = int(((MEMORY_BUDGET - b) / a) ** 0.5)
     lu_small = numpy_lu_seconds(2000, 2)
     projected = lu_small * (max_panels / 2 / 2000) ** 3
-    print(f"peak RSS {peak / 1e9:.2f} GB with {largest} panels; model 2·P² B + "
-          f"{max(overhead, 0.0) / 1e9:.2f} GB overhead")
-    print(f"8 GB holds about {max_panels} panels ({max_panels // 2} unknowns); its LU alone "
-          f"would take ≈ {projected:.0f} s here (n³ from LU(2000) = {lu_small:.3f} s)")
+    print(f"memory model 2·P² B + {b / 1e6:.0f} MB: 8 GB holds about {max_panels} panels "
+          f"({max_panels // 2} unknowns); its LU alone would take ≈ {projected:.0f} s here "
+          f"(n³ from LU(2000) = {lu_small:.3f} s)")
     return 0
 
 
