@@ -1,0 +1,138 @@
+"""``launchdiv run`` end to end on the sample vehicle, in an isolated DDS domain.
+
+- The graph's verdicts equal ``launchdiv divergence`` for the same config (Δφ to round-off), with
+  one process per node and with --single-process.
+- A node killed mid-run is named with its exit code, the bag is still finished, exit code 1.
+- Ctrl-C (SIGINT to the command) mid-run stops the graph cleanly with the bag finished.
+
+Coarse panel mesh and three λ keep each run to a few seconds.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import ros_helpers as rh
+
+pytestmark = pytest.mark.ros
+
+ROOT = Path(__file__).resolve().parents[1]
+SAMPLE = ROOT / "config" / "sample_vehicle.yaml"
+LAMBDAS = ("38000", "40000", "42000")  # brackets the sample's λ_div (≈ 39.5 kN, coarse mesh)
+COMMON = ["--resolution", "coarse", "--no-report"]
+
+
+def launchdiv(*args: str) -> list[str]:
+    return [sys.executable, "-m", "launchdiv_ros.cli", *args]
+
+
+@pytest.fixture(scope="module")
+def offline() -> dict:
+    out = subprocess.run(
+        launchdiv("divergence", str(SAMPLE), "--lambda", ",".join(LAMBDAS), "--resolution",
+                  "coarse", "--json"),
+        capture_output=True, text=True, timeout=120, check=True,
+    )  # fmt: skip
+    return json.loads(out.stdout)
+
+
+@pytest.mark.parametrize("mode", [[], ["--single-process"]], ids=["processes", "single"])
+def test_run_verdicts_equal_launchdiv_divergence(tmp_path, offline, mode) -> None:
+    out = tmp_path / "bag"
+    proc = subprocess.run(
+        launchdiv("run", str(SAMPLE), "--out", str(out), "--json", "--lambda", *LAMBDAS,
+                  *COMMON, *mode),
+        env=rh.isolated_env(), capture_output=True, text=True, timeout=180,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    doc = json.loads(proc.stdout)
+    assert doc["state"] == "complete" and doc["error"] is None
+    assert [r["lambda_N"] for r in doc["runs"]] == [float(v) for v in LAMBDAS]
+    for online, ref in zip(doc["runs"], offline["runs"], strict=True):
+        for key in ("phi_nose_rad", "phi_tail_rad", "phi_average_rad", "delta_phi_rad"):
+            assert online[key] == pytest.approx(ref[key], abs=1e-13), key
+        assert online["phi_initial_rad"] == ref["phi_initial_rad"]
+        assert online["state"] == ref["state"]
+        assert online["lost_samples"] == 0
+    assert doc["bracketed"] and offline["bracketed"]
+    assert doc["lambda_div_N"] == pytest.approx(offline["lambda_div_N"], rel=1e-10)
+    assert doc["margin_percent"] == pytest.approx(offline["margin_percent"], rel=1e-9)
+    assert doc["bag_written"] and (out / "metadata.yaml").exists()
+    assert Path(doc["bag_file"]) == out / "bag_0.mcap"
+
+
+def _children(pid: int) -> dict[int, str]:
+    """Direct children of a process: pid -> command line."""
+    found = {}
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+            if int(fields[1]) == pid:
+                cmd = (stat.parent / "cmdline").read_bytes().replace(b"\0", b" ").decode()
+                found[int(stat.parent.name)] = cmd
+        except (OSError, IndexError, ValueError):
+            continue
+    return found
+
+
+def _start_slow_run(out: Path) -> subprocess.Popen:
+    # real-time factor 0.01: each 18 ms run takes 1.8 s of wall time
+    return subprocess.Popen(
+        launchdiv("run", str(SAMPLE), "--out", str(out), "--lambda", *LAMBDAS,
+                  "--real-time-factor", "0.01", "--stale-timeout", "0.5", *COMMON),
+        env=rh.isolated_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+
+
+def _wait_for_run_start(proc: subprocess.Popen, out: Path, timeout: float = 60.0) -> None:
+    """Until the bag holds data (the recorder is writing the sweep)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        assert proc.poll() is None, proc.communicate()
+        mcap = out / f"{out.name}_0.mcap"
+        if mcap.exists() and mcap.stat().st_size > 4096:
+            time.sleep(1.0)
+            return
+        time.sleep(0.1)
+    raise AssertionError("the run did not start")
+
+
+def test_dead_node_is_named_with_its_exit_code_and_the_bag_is_finished(tmp_path) -> None:
+    out = tmp_path / "bag"
+    proc = _start_slow_run(out)
+    try:
+        _wait_for_run_start(proc, out)
+        (victim,) = [pid for pid, cmd in _children(proc.pid).items()
+                     if "structural_response_node" in cmd]
+        os.kill(victim, signal.SIGKILL)
+        _stdout, stderr = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 1, stderr
+    assert "node structural_response_node died (killed by SIGKILL, exit code -9)" in stderr
+    assert (out / "metadata.yaml").exists(), "the bag was not finished"
+
+
+def test_ctrl_c_stops_the_graph_and_finishes_the_bag(tmp_path) -> None:
+    out = tmp_path / "bag"
+    proc = _start_slow_run(out)
+    try:
+        _wait_for_run_start(proc, out)
+        children = set(_children(proc.pid))
+        proc.send_signal(signal.SIGINT)
+        _stdout, stderr = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130, stderr
+    assert "interrupted" in stderr
+    assert (out / "metadata.yaml").exists(), "the bag was not finished"
+    assert children and not any(Path(f"/proc/{pid}").exists() for pid in children)
