@@ -300,18 +300,6 @@ def test_lambda_range_is_inclusive_of_stop():
 def sample():
     """The sample vehicle, its panel loads and TMM modes, computed once for this module."""
     from launchdiv_ros.cli.common import SAMPLE_VEHICLE, load_config
-
-    missing = []
-    try:
-        from launchdiv_ros.core.modal import modal_basis  # noqa: F401
-    except ImportError as err:
-        missing.append(f"launchdiv_ros.core.modal.modal_basis (issue 3): {err}")
-    try:
-        from launchdiv_ros.core.aero import station_loads  # noqa: F401
-    except ImportError as err:
-        missing.append(f"launchdiv_ros.core.aero.station_loads (issue 4): {err}")
-    if missing:
-        pytest.skip("WAITS ON " + "; ".join(missing))
     from launchdiv_ros.core.pipeline import prepare
 
     vehicle = load_config(str(SAMPLE_VEHICLE))
