@@ -1,0 +1,116 @@
+"""The message contract (launchdiv_ros.messages): every conversion round-trips exactly, the raw
+CDR parser of the monitor agrees with rclpy's deserializer, malformed layouts are refused naming
+the field, and the decoders read plain duck-typed objects (as mcap-ros2-support gives)."""
+
+from __future__ import annotations
+
+import math
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+import ros_helpers as rh
+
+from launchdiv_ros import messages, rosenv, topics
+
+rosenv.prepare()
+
+from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+
+
+def test_loads_and_basis_round_trip_bit_for_bit() -> None:
+    loads = rh.synthetic_loads()
+    msg = messages.loads_to_message(loads)
+    assert [d.label for d in msg.layout.dim] == list(topics.LOADS_DIMS)
+    assert [(d.size, d.stride) for d in msg.layout.dim] == [(4, 12), (3, 3)]
+    back = messages.loads_from_message(msg, 0.16, 0.02)
+    for name in ("stations_x", "cn_alpha", "cm_alpha"):
+        assert np.array_equal(getattr(back, name), getattr(loads, name))
+    basis = rh.synthetic_basis()
+    decoded = messages.basis_from_messages(
+        messages.frequencies_to_message(basis.frequencies), messages.modes_to_message(basis)
+    )
+    for name in ("stations_x", "frequencies", "deflection", "slope"):
+        assert np.array_equal(getattr(decoded, name), getattr(basis, name))
+
+
+def test_a_basis_whose_messages_disagree_is_refused() -> None:
+    basis = rh.synthetic_basis()
+    freq = messages.frequencies_to_message(basis.frequencies)
+    swapped = messages.modes_to_message(basis)
+    dims = swapped.layout.dim
+    dims[0].label, dims[1].label = dims[1].label, dims[0].label
+    with pytest.raises(messages.MalformedMessageError, match="labels"):
+        messages.basis_from_messages(freq, swapped)
+    with pytest.raises(messages.MalformedMessageError, match="has 3 modes"):
+        messages.basis_from_messages(messages.frequencies_to_message([0.0, 1.0]),
+                                     messages.modes_to_message(basis))
+
+
+def test_malformed_loads_are_refused_naming_the_rule() -> None:
+    msg = messages.loads_to_message(rh.synthetic_loads())
+    msg.data = msg.data[:-1]
+    with pytest.raises(messages.MalformedMessageError, match="needs 12"):
+        messages.loads_from_message(msg, 0.16, 0.02)
+    msg = messages.loads_to_message(rh.synthetic_loads())
+    msg.layout.dim[0].stride = 3
+    with pytest.raises(messages.MalformedMessageError, match="row-major"):
+        messages.loads_from_message(msg, 0.16, 0.02)
+    msg = messages.loads_to_message(rh.synthetic_loads())
+    msg.data[3] = math.nan
+    with pytest.raises(messages.MalformedMessageError, match="finite"):
+        messages.loads_from_message(msg, 0.16, 0.02)
+
+
+def test_run_info_and_status_round_trip_and_read_duck_typed_objects() -> None:
+    info = messages.RunInfo("s/run001", 8500.0, 5.0, 0.001, 0.018, 0.015, "s", 1, 3, 8000.0, 10,
+                            "held", "rocket")  # fmt: skip
+    msg = messages.run_info_to_message(info)
+    assert messages.run_info_from_message(msg) == info
+    # the same values as plain objects, level as int: what an offline decoder hands over
+    duck = SimpleNamespace(
+        hardware_id="rocket", level=0,
+        values=[SimpleNamespace(key=kv.key, value=kv.value) for kv in msg.values],
+    )  # fmt: skip
+    assert messages.run_info_from_message(duck) == info
+    verdict = messages.RunVerdict("s/run001", 8500.0, 5.0, 0.015, 0.15, 0.01, 0.08, 0.0873,
+                                  -0.0027, topics.STATE_STABLE, 16, 0)  # fmt: skip
+    sweep = messages.SweepVerdict("s", 8865.0, 10.8, True, 8000.0, 5.0, 1, 3, False,
+                                  topics.SWEEP_RUNNING, (verdict,))  # fmt: skip
+    back = messages.sweep_from_message(messages.status_to_message(sweep, "rocket"))
+    assert back == sweep
+    stale = messages.RunVerdict.stale(info, 3, 0)
+    assert stale.level == topics.LEVEL_STALE and math.isnan(stale.delta_phi_rad)
+    missing = SimpleNamespace(hardware_id="", level=0, values=[])
+    with pytest.raises(messages.MalformedMessageError, match="run_id"):
+        messages.run_info_from_message(missing)
+
+
+@pytest.mark.parametrize("names", [topics.station_names(100), ["a", "bbbbbbb", "cc"], []])
+def test_raw_state_parser_agrees_with_rclpy(names) -> None:
+    n = len(names)
+    rng = np.random.default_rng(7)
+    y, ydot, alpha = rng.normal(size=(3, n))
+    msg = messages.state_to_message("sweep01/run007", 0.0153, y, ydot, alpha, names)
+    data = serialize_message(msg)
+    full = deserialize_message(data, JointState)
+    raw = messages.parse_state_cdr(data)
+    assert raw.run_id == full.header.frame_id == "sweep01/run007"
+    assert raw.t == messages.state_time(full)
+    assert raw.name_count == n
+    assert np.array_equal(raw.local_incidence, np.asarray(full.effort))
+    assert np.array_equal(raw.local_incidence, alpha)
+    with pytest.raises(messages.MalformedMessageError):
+        messages.parse_state_cdr(data[: len(data) // 2])
+    if n:
+        wrong = messages.state_to_message("r", 0.0, y, ydot, alpha[:-1], names)
+        with pytest.raises(messages.MalformedMessageError, match="one per station"):
+            messages.raw_state_incidence(messages.parse_state_cdr(serialize_message(wrong)))
+
+
+def test_stamps_round_to_the_nanosecond() -> None:
+    for t in (0.0, 0.015, 0.018, 1.0 - 1e-10, 12.3456789):
+        sec, nanosec = messages.time_to_stamp(t)
+        assert 0 <= nanosec < 1_000_000_000
+        assert abs(sec + nanosec * 1e-9 - t) <= 0.5e-9 + 1e-15 * t
