@@ -47,7 +47,7 @@ from rclpy.signals import SignalHandlerOptions  # noqa: E402
 
 from launchdiv_ros.bag import BagWriter, QosProfile  # noqa: E402
 from launchdiv_ros.bag.msgdefs import split_type  # noqa: E402
-from launchdiv_ros.core.errors import InputError  # noqa: E402
+from launchdiv_ros.core.errors import BagError, InputError  # noqa: E402
 from launchdiv_ros.nodes._base import DOUBLE, INTEGER, STRING, descriptor  # noqa: E402
 
 NODE_NAME = "recorder"
@@ -234,13 +234,19 @@ class RecorderNode(Node):
 
     def _record(self, topic: str, data: bytes, info: Any) -> None:
         received = int(info.get("received_timestamp") or 0) or time.time_ns()
-        self.writer.write(
-            topic,
-            data,
-            log_time_ns=received,
-            publish_time_ns=int(info.get("source_timestamp") or 0),
-            sequence=int(info.get("publication_sequence_number") or 0),
-        )
+        try:
+            self.writer.write(
+                topic,
+                data,
+                log_time_ns=received,
+                publish_time_ns=int(info.get("source_timestamp") or 0),
+                sequence=int(info.get("publication_sequence_number") or 0),
+            )
+        except BagError:
+            if not self.writer.closed:
+                raise
+            # a sample delivered while close() finished the bag (e.g. a latched topic matched
+            # during shutdown): the bag is final, drop it
 
     def _warn_once(self, key: str, message: str) -> None:
         if key not in self._warned:
