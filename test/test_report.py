@@ -250,3 +250,18 @@ def test_bag_without_structure_or_surface_says_so(analysis, tmp_path: Path) -> N
     assert topics.STRUCTURE in files.missing["fig1_structure.png"]
     assert topics.VIZ_SURFACE in files.missing["fig3_mesh_cp.png"]
     assert "Not drawn" in files.markdown.read_text(encoding="utf-8")
+
+
+def test_analyze_cli_writes_the_report(from_bag, tmp_path: Path, capsys) -> None:
+    import json
+
+    from launchdiv_ros.cli import main
+
+    bag, data = from_bag
+    code = main(["analyze", str(bag), "--report", str(tmp_path / "rep"), "--json"])
+    document = json.loads(capsys.readouterr().out)  # still exactly one JSON document
+    assert code == 0 and document["agree"] is True
+    assert document["report"]["missing"] == {}
+    assert sorted(document["report"]["figures"]) == sorted(name for name, _ in report.FIGURES)
+    text = (tmp_path / "rep" / "report.md").read_text(encoding="utf-8")
+    assert f"λ_div = {data.sweep.lambda_div:.6g} N" in text
