@@ -101,7 +101,7 @@ def synthetic_inputs(stations: int) -> tuple[StationLoads, messages.DecodedBasis
     return loads, basis
 
 
-def bench_stream(seconds: float) -> None:
+def bench_stream(seconds: float, rate: float = 1.0, record: bool = True) -> None:
     rh.isolate_this_process()
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
@@ -131,15 +131,14 @@ def bench_stream(seconds: float) -> None:
     pubs[topics.MODES].publish(messages.modes_to_message(basis))
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
-    procs = {
-        "recorder": rh.node_process("recorder_node", {"out_dir": str(out)}),
-        "monitor": rh.node_process("divergence_monitor_node", {"stale_timeout": 5.0}),
-    }
+    procs = {"monitor": rh.node_process("divergence_monitor_node", {"stale_timeout": 5.0})}
+    if record:
+        procs["recorder"] = rh.node_process("recorder_node", {"out_dir": str(out)})
     time.sleep(2.0)  # the recorder and monitor come up before the stream starts
     procs["response"] = rh.node_process("structural_response_node", {
         "lambda_values": [100.0], "alpha_deg": 1.0, "time_step": 1.0 / RATE_HZ,
-        "end_time": seconds, "compare_time": seconds, "real_time_factor": 1.0,
-        "autostart": True, "wait_for_subscribers": 2,
+        "end_time": seconds, "compare_time": seconds, "real_time_factor": rate,
+        "autostart": True, "wait_for_subscribers": len(procs),
     })  # fmt: skip
     try:
         # CPU is measured from the run start (its run info) to the monitor's verdict.
@@ -159,13 +158,15 @@ def bench_stream(seconds: float) -> None:
         return
     (run,) = statuses[-1].runs
     bag_counts = _bag_counts(out)
-    print(f"stream: {STATIONS} stations, Δt = {1 / RATE_HZ:g} s at real-time factor 1 for "
-          f"{seconds:g} s: {samples_expected} samples published")
+    print(f"stream: {STATIONS} stations, Δt = {1 / RATE_HZ:g} s at real-time factor {rate:g} "
+          f"for {seconds:g} s: {samples_expected} samples published, "
+          f"{samples_expected / wall:.0f} samples/s achieved")
     print(f"  monitor: {run.samples} samples judged, {run.lost_samples} lost "
           f"(expected {samples_expected})")
-    print(f"  bag: {bag_counts.get(topics.STATE, 0)} state messages "
-          f"(lost {samples_expected - bag_counts.get(topics.STATE, 0)}), "
-          f"all topics {bag_counts}")
+    if record:
+        print(f"  bag: {bag_counts.get(topics.STATE, 0)} state messages "
+              f"(lost {samples_expected - bag_counts.get(topics.STATE, 0)}), "
+              f"all topics {bag_counts}")
     print(f"  wall {wall:.2f} s for {seconds:g} s simulated; CPU share over that window: "
           + ", ".join(f"{k} {(cpu1[k] - cpu0[k]) / wall * 100:.0f} %" for k in procs)
           + f" (of one core; {os.cpu_count()} cores)")
@@ -194,11 +195,14 @@ def main() -> int:
     parser.add_argument("--skip-run", action="store_true")
     parser.add_argument("--skip-stream", action="store_true")
     parser.add_argument("--seconds", type=float, default=10.0, help="simulated stream length")
+    parser.add_argument("--real-time-factor", type=float, default=1.0,
+                        help="stream pace (0: as fast as possible, with ack windows)")
+    parser.add_argument("--no-record", action="store_true", help="stream without the recorder")
     args = parser.parse_args()
     if not args.skip_run:
         bench_run()
     if not args.skip_stream:
-        bench_stream(args.seconds)
+        bench_stream(args.seconds, args.real_time_factor, not args.no_record)
     return 0
 
 
