@@ -72,7 +72,9 @@ def bench_run() -> None:
             worst = max(abs(r["delta_phi_rad"] - o.delta_phi)
                         for r, o in zip(doc["runs"], offline.runs, strict=True))
             label = "single process" if mode else "separate processes"
-            print(f"launchdiv run ({label}): {wall:.2f} s wall (exit {proc.returncode}), "
+            print(f"launchdiv run ({label}): {wall:.2f} s wall in all, {doc['wall_time_s']:.2f} s "
+                  f"graph up to verdict and stop (the rest: start-up, report) "
+                  f"(exit {proc.returncode}), "
                   f"λ_div = {doc['lambda_div_N']:.2f} N (offline {offline.lambda_div:.2f}), "
                   f"max |Δφ online − offline| = {worst:.2e} rad, bag written: "
                   f"{doc['bag_written']}")
