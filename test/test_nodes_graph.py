@@ -136,3 +136,20 @@ def test_ctrl_c_stops_the_graph_and_finishes_the_bag(tmp_path) -> None:
     assert "interrupted" in stderr
     assert (out / "metadata.yaml").exists(), "the bag was not finished"
     assert children and not any(Path(f"/proc/{pid}").exists() for pid in children)
+
+
+@pytest.mark.parametrize(
+    ("args", "field"),
+    [
+        (["/nonexistent/vehicle.yaml"], "no such vehicle file"),
+        (["--lambda", "-5"], "--lambda -5"),
+        (["--real-time-factor", "-1"], "--real-time-factor"),
+        (["--alpha-deg", "0"], "--alpha-deg"),
+    ],
+)
+def test_bad_input_exits_2_with_one_line(tmp_path, args, field) -> None:
+    proc = subprocess.run(launchdiv("run", "--out", str(tmp_path / "bag"), *args),
+                          env=rh.isolated_env(), capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2
+    assert field in proc.stderr and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+    assert not (tmp_path / "bag").exists()
