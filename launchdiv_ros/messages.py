@@ -428,6 +428,68 @@ def state_to_message(
     return msg
 
 
+class StateEncoder:
+    """Serialized STATE messages of one run, written into a CDR template (publish as bytes).
+
+    The run's frame_id and station names never change, so they are serialized once (by rclpy's
+    own serializer, so the bytes are exactly those of :func:`state_to_message`); each sample only
+    writes the stamp and the three float64 arrays in place. This skips converting a hundred
+    names per message, most of the publisher's cost at 10,000 messages/s.
+    """
+
+    def __init__(self, run_id: str, names: list[str]) -> None:
+        from rclpy.serialization import serialize_message
+
+        n = len(names)
+        zeros = np.zeros(n)
+        template = serialize_message(state_to_message(run_id, 0.0, zeros, zeros, zeros, names))
+        self._buffer = bytearray(template)
+        # Locate the arrays with the same walk the monitor's parser does.
+        parsed = _array_offsets(bytes(template))
+        body = memoryview(self._buffer)[4:]
+        self._views = [
+            np.frombuffer(body, dtype="<f8" if template[1] & 1 else ">f8", count=n, offset=off)
+            for off in parsed
+        ]
+        self._stamp = struct.Struct(("<" if template[1] & 1 else ">") + "iI")
+        self.station_count = n
+
+    def encode(self, t: float, deflection: Any, velocity: Any, local_incidence: Any) -> bytes:
+        """The serialized JointState of one sample (t s, y m, ẏ m/s, α rad per station)."""
+        sec, nanosec = time_to_stamp(t)
+        self._stamp.pack_into(self._buffer, 4, sec, nanosec)
+        position, speed, effort = self._views
+        position[:] = deflection
+        speed[:] = velocity
+        effort[:] = local_incidence
+        return bytes(self._buffer)
+
+
+def _array_offsets(data: bytes) -> list[int]:
+    """Offsets (in the CDR body) of JointState's position, velocity and effort doubles."""
+    view = memoryview(data)
+    kind = view[1]
+    endian = "<" if kind & 1 else ">"
+    wide = 8 if kind in (0, 1) else 4
+    body = view[4:]
+    size = len(body)
+    u32 = struct.Struct(endian + "I").unpack_from
+    pos = 12 + u32(body, 8)[0]
+    pos = (pos + 3) & ~3
+    count = u32(body, pos)[0]
+    pos = _skip_strings(body, pos + 4, count, endian, size)
+    offsets = []
+    for _ in range(3):
+        pos = (pos + 3) & ~3
+        n = u32(body, pos)[0]
+        pos += 4
+        if n:
+            pos = (pos + wide - 1) & ~(wide - 1)
+        offsets.append(pos)
+        pos += 8 * n
+    return offsets
+
+
 def state_time(msg: Any) -> float:
     """Simulation time of a STATE message, s (its header.stamp)."""
     return _time(msg.header.stamp)

@@ -114,3 +114,18 @@ def test_stamps_round_to_the_nanosecond() -> None:
         sec, nanosec = messages.time_to_stamp(t)
         assert 0 <= nanosec < 1_000_000_000
         assert abs(sec + nanosec * 1e-9 - t) <= 0.5e-9 + 1e-15 * t
+
+
+@pytest.mark.parametrize("names", [topics.station_names(100), ["a", "bbb", "cc"], ["x"]])
+def test_state_encoder_writes_the_message_state_to_message_builds(names) -> None:
+    # Byte equality is not the test: rclpy leaves alignment padding uninitialised.
+    rng = np.random.default_rng(3)
+    encoder = messages.StateEncoder("sweep02/run001", names)
+    for t in (0.0, 0.0153, 7.25):
+        y, ydot, alpha = rng.normal(size=(3, len(names)))
+        data = encoder.encode(t, y, ydot, alpha)
+        expected = messages.state_to_message("sweep02/run001", t, y, ydot, alpha, names)
+        assert deserialize_message(data, JointState) == expected
+        raw = messages.parse_state_cdr(data)
+        assert raw.t == messages.state_time(expected)
+        assert np.array_equal(raw.local_incidence, alpha)

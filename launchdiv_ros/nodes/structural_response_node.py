@@ -390,9 +390,8 @@ class StructuralResponseNode(Node):
         names = self._names
         publish = self.state_publisher.publish
         sample = stepper.current()
-        msg = messages.state_to_message(
-            run_id, sample.t, sample.y, sample.ydot, sample.alpha, names
-        )
+        # Serialized once per run, then only stamp and arrays are written per sample.
+        encoder = messages.StateEncoder(run_id, names)
         for i in range(steps + 1):
             if i:
                 sample = stepper.step()
@@ -404,9 +403,7 @@ class StructuralResponseNode(Node):
                 self.state_publisher.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S))
             if self._stop.is_set():
                 return
-            publish(messages.state_to_message(
-                run_id, sample.t, sample.y, sample.ydot, sample.alpha, names, msg
-            ))  # fmt: skip
+            publish(encoder.encode(sample.t, sample.y, sample.ydot, sample.alpha))
         if not np.all(np.isfinite(sample.alpha)):
             self.get_logger().warning(f"{run_id}: the response is not finite at the end")
 
