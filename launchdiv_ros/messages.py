@@ -1,7 +1,8 @@
 """Conversions between core results and the launchdiv messages (the contract in topics.py).
 
-Both directions, no rclpy: the encoders build standard message objects (std_msgs, sensor_msgs,
-diagnostic_msgs Python classes, imported lazily) and the decoders are duck-typed, so they read a
+Both directions, no rclpy at import: the encoders build standard message objects (std_msgs,
+sensor_msgs, diagnostic_msgs Python classes, imported lazily; :class:`StateEncoder` also uses
+rclpy.serialization, lazily) and the decoders are duck-typed, so they read a
 live rclpy message, a replayed one or an object decoded offline by mcap-ros2-support alike (arrays
 may be ``array.array``, lists or numpy; a DiagnosticStatus level may be ``bytes`` or ``int``).
 
