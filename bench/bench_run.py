@@ -59,7 +59,7 @@ def bench_run() -> None:
     offline_s = time.perf_counter() - t0
     print(f"offline sweep (prepare + {len(a.lambda_values)} runs): {offline_s:.2f} s, "
           f"λ_div = {offline.lambda_div:.2f} N")
-    for mode in ([], ["--single-process"]):
+    for mode in ([], ["--no-report"], ["--single-process"]):
         with tempfile.TemporaryDirectory() as tmp:
             out = Path(tmp) / "bag"
             t0 = time.perf_counter()
@@ -71,7 +71,8 @@ def bench_run() -> None:
             doc = json.loads(proc.stdout)
             worst = max(abs(r["delta_phi_rad"] - o.delta_phi)
                         for r, o in zip(doc["runs"], offline.runs, strict=True))
-            label = "single process" if mode else "separate processes"
+            label = {(): "separate processes", ("--no-report",): "separate processes, no report",
+                     ("--single-process",): "single process"}[tuple(mode)]
             print(f"launchdiv run ({label}): {wall:.2f} s wall in all, {doc['wall_time_s']:.2f} s "
                   f"graph up to verdict and stop (the rest: start-up, report) "
                   f"(exit {proc.returncode}), "
