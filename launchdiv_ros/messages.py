@@ -318,6 +318,7 @@ class RunInfo:
     station_count: int = 0
     method: str = "held"
     vehicle: str = ""
+    real_time_factor: float = 0.0  # pace of the samples: 0 as fast as possible, 1 wall clock
 
     @property
     def alpha0_rad(self) -> float:
@@ -373,6 +374,7 @@ def run_info_from_message(msg: Any) -> RunInfo:
             raise MalformedMessageError(f"{where}.{key} = {text!r}: must be an integer") from None
 
     reference = values.get("reference_lambda_N", "")
+    rate = values.get("real_time_factor", "")
     return RunInfo(
         run_id=run_id,
         sweep_id=values.get("sweep_id", ""),
@@ -382,6 +384,7 @@ def run_info_from_message(msg: Any) -> RunInfo:
         station_count=integer("station_count", 0),
         method=values.get("method", "held"),
         vehicle=str(msg.hardware_id),
+        real_time_factor=float(rate) if rate else 0.0,
         **numbers,
     )
 

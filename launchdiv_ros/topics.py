@@ -75,6 +75,7 @@ RUN_INFO_KEYS: tuple[str, ...] = (
     "reference_lambda_N",
     "station_count",
     "method",
+    "real_time_factor",
 )
 
 # STATUS: one DiagnosticStatus per finished (or stale) run, then one for the sweep.

@@ -65,7 +65,7 @@ def test_malformed_loads_are_refused_naming_the_rule() -> None:
 
 def test_run_info_and_status_round_trip_and_read_duck_typed_objects() -> None:
     info = messages.RunInfo("s/run001", 8500.0, 5.0, 0.001, 0.018, 0.015, "s", 1, 3, 8000.0, 10,
-                            "held", "rocket")  # fmt: skip
+                            "held", "rocket", real_time_factor=0.5)  # fmt: skip
     msg = messages.run_info_to_message(info)
     assert messages.run_info_from_message(msg) == info
     # the same values as plain objects, level as int: what an offline decoder hands over

@@ -261,16 +261,17 @@ class DivergenceMonitorNode(Node):
         timeout = self.timeout
         changed = False
         for tracker in sweep.runs.values():
-            if tracker.verdict is None and now - tracker.last_wall > timeout:
+            if tracker.verdict is None and now - tracker.last_wall > self._run_timeout(tracker):
                 tracker.verdict = messages.RunVerdict.stale(
                     tracker.info, tracker.samples, tracker.lost
                 )
                 self.get_logger().error(
-                    f"{tracker.info.run_id}: STALE, no sample for {timeout:g} s "
+                    f"{tracker.info.run_id}: STALE, no sample for {self._run_timeout(tracker):g} s "
                     f"({tracker.samples} samples, t_compare not reached)"
                 )
                 changed = True
         done = sum(t.verdict is not None for t in sweep.runs.values())
+        timeout = max([timeout] + [self._run_timeout(t) for t in sweep.runs.values()])
         if not sweep.stale and done < sweep.run_count and now - sweep.last_wall > timeout:
             sweep.stale = True
             self.get_logger().error(
@@ -280,6 +281,14 @@ class DivergenceMonitorNode(Node):
             changed = True
         if changed:
             self.publish_status()
+
+    def _run_timeout(self, tracker: RunTracker) -> float:
+        """stale_timeout, or longer when the run is paced so slowly that samples are further
+        apart (five sample periods of wall time, Δt/R each)."""
+        rate = tracker.info.real_time_factor
+        if rate > 0.0 and math.isfinite(rate):
+            return max(self.timeout, 5.0 * tracker.info.time_step_s / rate)
+        return self.timeout
 
     # --- output ------------------------------------------------------------
 

@@ -376,6 +376,7 @@ class StructuralResponseNode(Node):
             reference_lambda_N=plan.reference_lambda,
             station_count=len(self._names),
             method=plan.method,
+            real_time_factor=plan.real_time_factor,
             vehicle=self.vehicle.name,
         )
         stepper = GustStepper(
