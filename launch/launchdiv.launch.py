@@ -48,10 +48,12 @@ def generate_launch_description() -> LaunchDescription:
              parameters=[params_file, overrides,
                          {"autostart": ParameterValue(LaunchConfiguration("autostart"),
                                                        value_type=bool),
-                          "wait_for_subscribers": 2}],
+                          "wait_for_subscribers": 3}],  # monitor, recorder, viz
              output="screen"),
         Node(package=PACKAGE, executable="divergence_monitor_node",
              name="divergence_monitor_node", parameters=[params_file], output="screen"),
+        Node(package=PACKAGE, executable="viz_node", name="viz_node",
+             parameters=[params_file, overrides], output="screen"),
         Node(package=PACKAGE, executable="viz_node", name="viz_node",
              parameters=[params_file, overrides], output="screen"),
         Node(package=PACKAGE, executable="recorder_node", name="recorder",
