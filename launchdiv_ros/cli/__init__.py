@@ -45,11 +45,20 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    import warnings
+
     from launchdiv_ros import rosenv
+    from launchdiv_ros.cli.common import show_warning_on_one_line
+    from launchdiv_ros.core.vehicle import ConfigWarning
 
     rosenv.prepare()
+    warnings.showwarning = show_warning_on_one_line
+    warnings.simplefilter("always", ConfigWarning)
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as stop:  # --help, --version and usage errors: return, do not exit
+        return int(stop.code or 0)
     if getattr(args, "handler", None) is None:
         parser.print_help()
         return EXIT_BAD_INPUT

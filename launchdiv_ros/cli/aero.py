@@ -7,7 +7,13 @@ import json
 import math
 from pathlib import Path
 
-from launchdiv_ros.cli.common import add_config_argument, add_json_flag, load_config, print_json
+from launchdiv_ros.cli.common import (
+    add_config_argument,
+    add_json_flag,
+    load_config,
+    output_file,
+    print_json,
+)
 from launchdiv_ros.core.errors import InputError
 
 RESOLUTIONS = ("coarse", "default", "fine")
@@ -29,10 +35,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--resolution", choices=RESOLUTIONS, default="default",
                    help="mesh resolution preset (default: default)")
     add_json_flag(p)
-    p.add_argument("--panels-json", metavar="FILE", default=None,
+    p.add_argument("--panels-json", metavar="FILE", default=None, type=output_file,
                    help="write every panel (centroid, normal, area, Cp, velocity in units of U) "
                         "at the requested incidence to FILE")
-    p.add_argument("--plot", metavar="FILE.png", default=None,
+    p.add_argument("--plot", metavar="FILE.png", default=None, type=output_file,
                    help="write the sectional loads (paper Fig. 4) to FILE.png and the mesh "
                         "coloured by Cp (Fig. 3) to FILE_cp.png")
     p.set_defaults(handler=run)

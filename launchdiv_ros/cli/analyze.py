@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 import math
 
-from launchdiv_ros.cli.common import add_json_flag, print_json
+from launchdiv_ros.cli.common import add_json_flag, output_dir, print_json
 
 EXIT_AGREE = 0
 EXIT_DISAGREE = 1
@@ -30,7 +30,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="absolute tolerance on Δφ, φ_nose, φ_tail (rad; default 1e-12)")
     p.add_argument("--rtol", type=float, default=None,
                    help="relative tolerance on the angles and λ_div (default 1e-9)")
-    p.add_argument("--report", metavar="DIR", default=None,
+    p.add_argument("--report", metavar="DIR", default=None, type=output_dir,
                    help="also write DIR/report.md and the paper's figures, from the bag alone")
     add_json_flag(p)
     p.set_defaults(handler=run)

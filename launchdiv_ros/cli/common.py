@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import warnings
 from pathlib import Path
@@ -41,3 +42,57 @@ def print_json(document: Any) -> None:
 
 def add_json_flag(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print one JSON document on stdout")
+
+
+def output_file(value: str) -> Path:
+    """argparse type of an output file: its folder must exist and be writable, checked before
+    any work so that a bad path never leaves a half-done job."""
+    path = Path(value)
+    folder = path.parent if str(path.parent) else Path(".")
+    if path.is_dir():
+        raise argparse.ArgumentTypeError(f"{value!r}: is a directory, not a file")
+    if not folder.is_dir():
+        raise argparse.ArgumentTypeError(f"{value!r}: folder {str(folder)!r} does not exist")
+    if not os.access(folder, os.W_OK):
+        raise argparse.ArgumentTypeError(f"{value!r}: folder {str(folder)!r} is not writable")
+    return path
+
+
+def output_dir(value: str) -> Path:
+    """argparse type of an output folder, created later: it may exist (as a folder) or not, but
+    its parent must exist and be writable."""
+    path = Path(value)
+    if path.exists() and not path.is_dir():
+        raise argparse.ArgumentTypeError(f"{value!r}: exists and is not a directory")
+    parent = path.parent if str(path.parent) else Path(".")
+    if not path.exists() and not parent.is_dir():
+        raise argparse.ArgumentTypeError(f"{value!r}: folder {str(parent)!r} does not exist")
+    target = path if path.exists() else parent
+    if not os.access(target, os.W_OK):
+        raise argparse.ArgumentTypeError(f"{value!r}: folder {str(target)!r} is not writable")
+    return path
+
+
+def gust_alpha_deg(value: str) -> float:
+    """argparse type of a gust angle α0 in degrees: the vehicle file's rule (≠ 0, |α| ≤ 20°,
+    a warning above 10°, given once by the analysis that uses it)."""
+    from launchdiv_ros.core.errors import ConfigError
+    from launchdiv_ros.core.vehicle import check_alpha_deg
+
+    try:
+        number = float(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{value!r}: must be a number (deg)") from None
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            check_alpha_deg("--alpha-deg", number)
+    except ConfigError as err:
+        raise argparse.ArgumentTypeError(f"{value!r}: {err.rule}") from None
+    return number
+
+
+def show_warning_on_one_line(message: Warning | str, category: type[Warning], filename: str,
+                             lineno: int, file: Any = None, line: str | None = None) -> None:
+    """``warnings.showwarning`` for the CLI: a user-facing warning is one line, no source."""
+    print(f"launchdiv: warning: {message}", file=sys.stderr if file is None else file)

@@ -75,9 +75,7 @@ def run(args: argparse.Namespace) -> int:
         lambdas = parse_lambda_list(args.lambda_list)
     elif args.lambda_range is not None:
         lambdas = parse_lambda_range(args.lambda_range)
-    alpha = None if args.alpha_deg is None else parse_number("--alpha-deg", args.alpha_deg)
-    if alpha == 0.0:
-        raise InputError("--alpha-deg = 0: must be non-zero (the gust drives the response)")
+    alpha = args.alpha_deg  # checked by its argparse type (the vehicle file's α rule)
     vehicle = load_config(args.config)
     from launchdiv_ros.core.pipeline import prepare
     from launchdiv_ros.progress import Progress, progress_enabled

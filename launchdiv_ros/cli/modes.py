@@ -10,7 +10,13 @@ from __future__ import annotations
 import argparse
 import sys
 
-from launchdiv_ros.cli.common import add_config_argument, add_json_flag, load_config, print_json
+from launchdiv_ros.cli.common import (
+    add_config_argument,
+    add_json_flag,
+    load_config,
+    output_file,
+    print_json,
+)
 from launchdiv_ros.core.errors import InputError
 from launchdiv_ros.core.fe_beam import fe_modes
 from launchdiv_ros.core.modal import ModalBasis, compare_bases, modal_basis
@@ -28,7 +34,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="modes to compute, the two rigid ones included (default: "
                         "analysis.modes of the config; 'all' = every degree of freedom)")
     add_json_flag(p)
-    p.add_argument("--plot", metavar="FILE.png", default=None,
+    p.add_argument("--plot", metavar="FILE.png", default=None, type=output_file,
                    help="draw the mode shapes along the vehicle (one panel per mode) to a PNG")
     p.add_argument("--check", action="store_true",
                    help="also solve the lumped FE model (scipy eigh) and print the largest "

@@ -9,7 +9,14 @@ from __future__ import annotations
 import argparse
 import math
 
-from launchdiv_ros.cli.common import add_config_argument, add_json_flag, load_config, print_json
+from launchdiv_ros.cli.common import (
+    add_config_argument,
+    add_json_flag,
+    gust_alpha_deg,
+    load_config,
+    output_file,
+    print_json,
+)
 from launchdiv_ros.core.errors import InputError
 from launchdiv_ros.core.response import METHODS
 
@@ -29,7 +36,7 @@ def parse_number(option: str, text: str, *, positive: bool = False) -> float:
 
 def add_common_options(parser: argparse.ArgumentParser) -> None:
     """--alpha-deg, --resolution, --method, --json, --plot (shared with ``divergence``)."""
-    parser.add_argument("--alpha-deg", metavar="A", default=None,
+    parser.add_argument("--alpha-deg", metavar="A", default=None, type=gust_alpha_deg,
                         help="gust angle of attack α0, deg (default: flight.alpha_deg)")
     parser.add_argument("--resolution", default="default",
                         help="panel mesh resolution for the loads (default: %(default)s)")
@@ -37,7 +44,8 @@ def add_common_options(parser: argparse.ArgumentParser) -> None:
                         help="held: the paper's loads held over each step (default); "
                              "exact: matrix exponential of the coupled linear system")
     add_json_flag(parser)
-    parser.add_argument("--plot", metavar="FILE.png", default=None, help="write a PNG plot")
+    parser.add_argument("--plot", metavar="FILE.png", default=None, type=output_file,
+                        help="write a PNG plot")
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -59,9 +67,7 @@ def run(args: argparse.Namespace) -> int:
     lambda_N = parse_number("--lambda", args.lambda_N)
     if lambda_N < 0.0:
         raise InputError(f"--lambda = {args.lambda_N}: must be >= 0 N")
-    alpha = None if args.alpha_deg is None else parse_number("--alpha-deg", args.alpha_deg)
-    if alpha == 0.0:
-        raise InputError("--alpha-deg = 0: must be non-zero (the gust drives the response)")
+    alpha = args.alpha_deg  # checked by its argparse type (the vehicle file's α rule)
     vehicle = load_config(args.config)
     response = run_response(vehicle, lambda_N, alpha, args.resolution, method=args.method)
     if args.plot:

@@ -16,7 +16,6 @@ from typing import Any
 import numpy as np
 
 from launchdiv_ros.core.divergence import AlphaStudy, DivergenceSweep, alpha_study, divergence_sweep
-from launchdiv_ros.core.errors import InputError
 from launchdiv_ros.core.loads import StationLoads
 from launchdiv_ros.core.response import GustResponse, Method, check_inputs, simulate_gust
 from launchdiv_ros.core.stability import StabilityBoundary, stability_boundary
@@ -51,9 +50,12 @@ def prepare(vehicle: Any, resolution: str = "default", mach: float | None = None
 
 
 def _alpha_rad(vehicle: Any, alpha_deg: float | None) -> tuple[float, float]:
-    degrees = float(vehicle.flight.alpha_deg if alpha_deg is None else alpha_deg)
-    if not math.isfinite(degrees) or degrees == 0.0:
-        raise InputError(f"alpha_deg = {alpha_deg!r}: must be finite and non-zero (deg)")
+    from launchdiv_ros.core.vehicle import check_alpha_deg
+
+    if alpha_deg is None:
+        degrees = float(vehicle.flight.alpha_deg)
+    else:
+        degrees = check_alpha_deg("alpha_deg", alpha_deg)
     return degrees, math.radians(degrees)
 
 

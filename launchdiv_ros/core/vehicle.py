@@ -374,11 +374,13 @@ class Flight:
         if mach >= 1.0:
             raise UnsupportedError(
                 f"flight.mach = {mach:g}: not supported, the panel solver is subsonic (M < 1)")
-        _check_alpha("flight.alpha_deg", self.alpha_deg)
+        check_alpha_deg("flight.alpha_deg", self.alpha_deg)
         _positive("flight.reference_lambda", self.reference_lambda)
 
 
-def _check_alpha(path: str, value: object) -> float:
+def check_alpha_deg(path: str, value: object) -> float:
+    """Check a gust angle α0 (deg) named ``path``: finite, ≠ 0 and |α| ≤ 20° (ConfigError);
+    a ConfigWarning above 10°, outside the small-angle range of the linear theory."""
     alpha = _number(path, value)
     if abs(alpha) > ALPHA_MAX_DEG:
         raise ConfigError(path, value, f"|α| must be ≤ {ALPHA_MAX_DEG:g}° (small-angle theory)")
@@ -431,7 +433,7 @@ class Analysis:
         object.__setattr__(self, "lambda_values", lambdas)
         alphas = _array("analysis.alpha_study_deg", self.alpha_study_deg)
         for i, value in enumerate(alphas):
-            _check_alpha(f"analysis.alpha_study_deg[{i}]", value)
+            check_alpha_deg(f"analysis.alpha_study_deg[{i}]", value)
         object.__setattr__(self, "alpha_study_deg", tuple(float(v) for v in alphas))
 
 
