@@ -67,11 +67,15 @@ def graph_parameters(
     *,
     lambda_values: Sequence[float] | None = None,
     alpha_deg: float | None = None,
-    real_time_factor: float = 0.0,
+    real_time_factor: float | None = None,
     resolution: str | None = None,
     stale_timeout: float | None = None,
 ) -> dict[str, dict[str, Any]]:
     """Parameters of every node of a run, keyed by node name (None values are left out).
+
+    Only what the caller overrides is passed: every value the vehicle file holds (Mach number,
+    λ sweep, α0, times, λ_ref, mode count) is left to the nodes, which read it from ``config``,
+    so the vehicle file stays the one source of truth.
 
     The response node autostarts once the monitor (and the recorder, when recording) are
     matched on its topics, so neither misses a sample.
@@ -84,7 +88,7 @@ def graph_parameters(
             "config": config,
             "lambda_values": None if lambda_values is None else [float(v) for v in lambda_values],
             "alpha_deg": None if alpha_deg is None else float(alpha_deg),
-            "real_time_factor": float(real_time_factor),
+            "real_time_factor": None if real_time_factor is None else float(real_time_factor),
             "autostart": True,
             "alpha_study": True,  # the report's Fig. 5 from the bag
             "wait_for_subscribers": readers,

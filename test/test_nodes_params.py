@@ -5,6 +5,7 @@ keeps running (a node process, a client in this one)."""
 from __future__ import annotations
 
 import importlib.util
+import math
 from pathlib import Path
 
 import pytest
@@ -25,6 +26,33 @@ HAVE_AERO = importlib.util.find_spec("launchdiv_ros.core.aero") is not None and 
 )
 
 BUILTIN = {"use_sim_time", "start_type_description_service"}  # rclpy declares these
+SAMPLE = Path(__file__).resolve().parents[1] / "config" / "sample_vehicle.yaml"
+# The sample vehicle's own numbers, read from its YAML (not through load_vehicle): the λ sweep
+# is start … stop in steps, stop included.
+_SAMPLE_DOC = yaml.safe_load(SAMPLE.read_text())
+_SWEEP = _SAMPLE_DOC["analysis"]["lambda_sweep"]
+SAMPLE_LAMBDAS = [
+    _SWEEP["start"] + k * _SWEEP["step"]
+    for k in range(round((_SWEEP["stop"] - _SWEEP["start"]) / _SWEEP["step"]) + 1)
+]
+FROM_VEHICLE = {
+    ("panel_loads_node", "mach"): _SAMPLE_DOC["flight"]["mach"],
+    ("viz_node", "mach"): _SAMPLE_DOC["flight"]["mach"],
+    ("viz_node", "alpha_deg"): _SAMPLE_DOC["flight"]["alpha_deg"],
+    ("modal_basis_node", "mode_count"): _SAMPLE_DOC["analysis"]["modes"],
+    ("structural_response_node", "lambda_values"): SAMPLE_LAMBDAS,
+    ("structural_response_node", "alpha_deg"): _SAMPLE_DOC["flight"]["alpha_deg"],
+    ("structural_response_node", "reference_lambda"): _SAMPLE_DOC["flight"]["reference_lambda"],
+    ("structural_response_node", "alpha_study_deg"): _SAMPLE_DOC["analysis"]["alpha_study_deg"],
+    **{("structural_response_node", key): _SAMPLE_DOC["analysis"][key]
+       for key in ("time_step", "end_time", "compare_time")},
+}
+
+
+def is_unset(value) -> bool:
+    """The params file's "from the vehicle file" markers: .nan, [] and a 0 count."""
+    return value == [] or (type(value) is int and value == 0) or (
+        isinstance(value, float) and math.isnan(value))
 NODES = {
     "modal_basis_node": ("launchdiv_ros.nodes.modal_basis_node", "ModalBasisNode"),
     "structural_response_node": (
@@ -34,6 +62,7 @@ NODES = {
         "launchdiv_ros.nodes.divergence_monitor_node", "DivergenceMonitorNode",
     ),
     "panel_loads_node": ("launchdiv_ros.nodes.panel_loads_node", "PanelLoadsNode"),
+    "viz_node": ("launchdiv_ros.nodes.viz_node", "VizNode"),
 }
 
 
@@ -44,7 +73,7 @@ def test_params_file_sets_and_covers_every_parameter() -> None:
                domain_id=rh.DOMAIN_ID)
     try:
         for name, (module, cls_name) in NODES.items():
-            if name == "panel_loads_node" and not HAVE_AERO:
+            if name in ("panel_loads_node", "viz_node") and not HAVE_AERO:
                 continue
             cls = getattr(importlib.import_module(module), cls_name)
             node = cls(context=context)
@@ -54,7 +83,14 @@ def test_params_file_sets_and_covers_every_parameter() -> None:
                 assert declared == set(expected), name
                 for key, value in expected.items():
                     got = node.get_parameter(key).value
-                    if isinstance(value, list):
+                    if (name, key) in FROM_VEHICLE:  # "from the vehicle file": its value
+                        assert is_unset(value), (name, key)
+                        want = FROM_VEHICLE[name, key]
+                        if isinstance(want, list):
+                            assert list(got) == pytest.approx(want, rel=1e-15), (name, key)
+                        else:
+                            assert got == want, (name, key)
+                    elif isinstance(value, list):
                         assert list(got) == pytest.approx(value), (name, key)
                     else:
                         assert got == value, (name, key)
@@ -106,3 +142,110 @@ def test_parameter_service_refuses_out_of_range_and_the_node_keeps_running() -> 
         output = rh.stop_process(process)
     assert process.returncode == 0, output
     assert "published 4 modes" in output and "published 6 modes" in output
+
+
+def test_params_file_keeps_no_number_the_vehicle_file_owns() -> None:
+    document = yaml.safe_load(PARAMS.read_text())
+    for name, key in FROM_VEHICLE:
+        assert is_unset(document[name]["ros__parameters"][key]), (name, key)
+
+
+def _response_node(overrides=()):
+    """A response node from params.yaml and the sample, with constructor overrides."""
+    from launchdiv_ros.nodes.structural_response_node import StructuralResponseNode
+
+    context = rclpy.Context()
+    rclpy.init(args=["--ros-args", "--params-file", str(PARAMS)], context=context,
+               domain_id=rh.DOMAIN_ID)
+    try:
+        return context, StructuralResponseNode(
+            context=context, parameter_overrides=[Parameter(k, value=v) for k, v in overrides])
+    except BaseException:
+        rclpy.try_shutdown(context=context)
+        raise
+
+
+def _close(context, node) -> None:
+    node.close()
+    node.destroy_node()
+    rclpy.try_shutdown(context=context)
+
+
+def test_params_file_and_sample_give_the_sample_sweep_and_explicit_overrides_win() -> None:
+    context, node = _response_node()
+    try:
+        assert list(node.get_parameter("lambda_values").value) == SAMPLE_LAMBDAS
+        assert SAMPLE_LAMBDAS[0] == 30000.0 and SAMPLE_LAMBDAS[-1] == 50000.0
+        assert node.get_parameter("reference_lambda").value == 912.7
+    finally:
+        _close(context, node)
+    context, node = _response_node([("lambda_values", [1.0e3, 2.0e3]), ("alpha_deg", -3.0),
+                                    ("reference_lambda", 1500.0)])
+    try:
+        assert list(node.get_parameter("lambda_values").value) == [1.0e3, 2.0e3]
+        assert node.get_parameter("alpha_deg").value == -3.0
+        assert node.get_parameter("reference_lambda").value == 1500.0
+        assert node.get_parameter("time_step").value == _SAMPLE_DOC["analysis"]["time_step"]
+    finally:
+        _close(context, node)
+
+
+@pytest.mark.parametrize("key, value", [("alpha_deg", 45.0), ("time_step", 2.0),
+                                        ("reference_lambda", -1.0)])
+def test_out_of_range_override_is_refused(key, value) -> None:
+    from rclpy.exceptions import InvalidParameterValueException
+
+    with pytest.raises(InvalidParameterValueException, match="out of range"):
+        _response_node([(key, value)])
+
+
+def test_unset_marker_set_at_runtime_is_refused_and_the_value_stays() -> None:
+    context, node = _response_node()
+    try:
+        (result,) = node.set_parameters([Parameter("alpha_deg", value=math.nan)])
+        assert not result.successful and result.reason
+        (result,) = node.set_parameters([Parameter("lambda_values", value=[1.0e3])])
+        assert result.successful
+        assert node.get_parameter("alpha_deg").value == _SAMPLE_DOC["flight"]["alpha_deg"]
+    finally:
+        _close(context, node)
+
+
+def test_panel_loads_node_with_params_file_solves_at_the_vehicle_mach() -> None:
+    if not HAVE_AERO:
+        pytest.skip("core.aero.station_loads not available")
+    from launchdiv_ros.nodes.panel_loads_node import PanelLoadsNode
+
+    context = rclpy.Context()
+    rclpy.init(args=["--ros-args", "--params-file", str(PARAMS)], context=context,
+               domain_id=rh.DOMAIN_ID)
+    try:
+        node = PanelLoadsNode(context=context,
+                              parameter_overrides=[Parameter("resolution", value="coarse")])
+        try:
+            assert node.get_parameter("mach").value == _SAMPLE_DOC["flight"]["mach"]
+            assert node.loads.mach == _SAMPLE_DOC["flight"]["mach"]  # what the solver used
+            (result,) = node.set_parameters([Parameter("mach", value=0.5)])
+            assert result.successful and node.loads.mach == 0.5  # an explicit set still wins
+            (result,) = node.set_parameters([Parameter("mach", value=1.2)])
+            assert not result.successful and "out of range" in result.reason.lower()
+            assert node.loads.mach == 0.5
+        finally:
+            node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)
+
+
+def test_launchdiv_run_passes_only_the_command_line_overrides() -> None:
+    from launchdiv_ros.graph import graph_parameters
+
+    plain = graph_parameters("/v.yaml", "/out")
+    owned = {key for _, key in FROM_VEHICLE}
+    for node, values in plain.items():
+        assert not owned & set(values), node
+    assert "real_time_factor" not in plain["structural_response_node"]
+    given = graph_parameters("/v.yaml", None, lambda_values=[1.0e3], alpha_deg=2.0,
+                             real_time_factor=1.0)
+    response = given["structural_response_node"]
+    assert response["lambda_values"] == [1.0e3] and response["alpha_deg"] == 2.0
+    assert response["real_time_factor"] == 1.0 and "time_step" not in response

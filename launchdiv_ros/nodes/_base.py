@@ -7,6 +7,7 @@ Importing this module imports rclpy; node mains call :func:`launchdiv_ros.rosenv
 from __future__ import annotations
 
 import importlib.resources
+import math
 import sys
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -116,3 +117,49 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None) -> 
 def parameter_value(node: Node, name: str) -> Any:
     """The current value of a declared parameter."""
     return node.get_parameter(name).value
+
+
+FROM_VEHICLE = "NaN, [] or 0 in a params file: from the vehicle file"
+
+
+def is_unset(value: Any) -> bool:
+    """True for the "from the vehicle file" markers: None (an empty YAML list parses to an
+    unset parameter), NaN, an empty list, 0 for a count, or a list holding only NaN."""
+    if value is None:
+        return True
+    if isinstance(value, bool):
+        return False
+    if isinstance(value, float):
+        return math.isnan(value)
+    if isinstance(value, int):
+        return value == 0
+    if isinstance(value, str):
+        return False
+    try:
+        items = list(value)
+    except TypeError:
+        return False
+    return not items or all(isinstance(v, float) and math.isnan(v) for v in items)
+
+
+def declare_from_vehicle(node: Node, name: str, vehicle_value: Any,
+                         description: ParameterDescriptor) -> Any:
+    """Declare ``name`` defaulting to the vehicle file's value; its value after declaration.
+
+    A params-file or constructor override holding an unset marker (:func:`is_unset`) is dropped
+    before the declaration, so the parameter takes ``vehicle_value`` and the descriptor's range
+    still refuses any explicit out-of-range override. The resolved value is logged.
+    """
+    # rclpy offers no public way to see an override before declaring; an unset marker must not
+    # reach the range check (NaN is in no range), so it is removed here.
+    overrides = node._parameter_overrides
+    override = overrides.get(name)
+    from_vehicle = override is None or is_unset(override.value)
+    if override is not None and from_vehicle:
+        del overrides[name]
+    description.description += f"; {FROM_VEHICLE}"
+    value = node.declare_parameter(name, vehicle_value, description).value
+    source = "the vehicle file" if from_vehicle else "an override"
+    shown = value if isinstance(value, (bool, int, float, str)) else list(value)
+    node.get_logger().info(f"{name} = {shown} (from {source})")
+    return value

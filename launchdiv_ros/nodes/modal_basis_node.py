@@ -2,7 +2,8 @@
 
 Parameters (docs/interfaces.md): ``config`` (vehicle YAML, read-only; empty = the sample vehicle),
 ``mode_count`` (modes retained, the two rigid modes included; 2 … the structure's degrees of
-freedom). Changing ``mode_count`` recomputes and republishes the basis.
+freedom; 0 = the vehicle's analysis.modes). Changing ``mode_count`` recomputes and
+republishes the basis.
 
 The node computes nothing itself: core.modal.modal_basis solves, launchdiv_ros.messages converts.
 """
@@ -21,7 +22,14 @@ from launchdiv_ros import messages, topics
 from launchdiv_ros.aux_messages import structure_to_message
 from launchdiv_ros.core.errors import InputError
 from launchdiv_ros.core.vehicle import load_vehicle
-from launchdiv_ros.nodes._base import INTEGER, STRING, descriptor, run_node, vehicle_path
+from launchdiv_ros.nodes._base import (
+    INTEGER,
+    STRING,
+    declare_from_vehicle,
+    descriptor,
+    run_node,
+    vehicle_path,
+)
 
 NODE_NAME = "modal_basis_node"
 
@@ -44,12 +52,11 @@ class ModalBasisNode(Node):
         ).value
         self.vehicle = load_vehicle(vehicle_path(config))
         dof = int(self.vehicle.structure.degrees_of_freedom)
-        count = self.declare_parameter(
-            "mode_count",
-            int(self.vehicle.analysis.modes),
+        count = declare_from_vehicle(
+            self, "mode_count", int(self.vehicle.analysis.modes),
             descriptor("modes retained, the two rigid modes included", kind=INTEGER,
                        int_range=(2, dof)),
-        ).value
+        )
         qos = topics.qos_profile(topics.MODES)
         self.frequencies_publisher = self.create_publisher(
             Float64MultiArray, topics.FREQUENCIES, topics.qos_profile(topics.FREQUENCIES)

@@ -1,7 +1,8 @@
 """panel_loads_node: the station load slopes of the vehicle, latched on /launchdiv/aero/loads.
 
 Parameters (docs/interfaces.md): ``config`` (vehicle YAML, read-only; empty = the sample vehicle),
-``mach`` (free-stream Mach number, 0 … 0.99), ``resolution`` (panel mesh resolution). Changing
+``mach`` (free-stream Mach number, 0 … 0.99; NaN = the vehicle's flight.mach),
+``resolution`` (panel mesh resolution). Changing
 ``mach`` or ``resolution`` re-solves the panel problem before the change is accepted: a value the
 solver refuses is refused with its reason and the previous loads stay published.
 
@@ -21,7 +22,14 @@ from std_msgs.msg import Float64MultiArray
 from launchdiv_ros import messages, topics
 from launchdiv_ros.core.errors import InputError
 from launchdiv_ros.core.vehicle import load_vehicle
-from launchdiv_ros.nodes._base import DOUBLE, STRING, descriptor, run_node, vehicle_path
+from launchdiv_ros.nodes._base import (
+    DOUBLE,
+    STRING,
+    declare_from_vehicle,
+    descriptor,
+    run_node,
+    vehicle_path,
+)
 
 NODE_NAME = "panel_loads_node"
 MACH_RANGE = (0.0, 0.99)
@@ -56,12 +64,11 @@ class PanelLoadsNode(Node):
         ).value
         self.vehicle = load_vehicle(vehicle_path(config))
         self.resolution_choices = resolutions()
-        mach = self.declare_parameter(
-            "mach",
-            float(self.vehicle.flight.mach),
+        mach = declare_from_vehicle(
+            self, "mach", float(self.vehicle.flight.mach),
             descriptor("free-stream Mach number (subsonic panel solver)", kind=DOUBLE,
                        float_range=MACH_RANGE),
-        ).value
+        )
         resolution = self.declare_parameter(
             "resolution",
             "default",

@@ -8,7 +8,9 @@ sample t = 0, Δt, … end_time on /launchdiv/response/state. A sweep starts on 
 ``wait_for_subscribers`` subscribers are matched on run_info and state (so none misses a sample).
 
 Parameters (docs/interfaces.md): config (read-only), lambda_values (N), alpha_deg (deg),
-time_step, end_time, compare_time (s), reference_lambda (N), method, real_time_factor
+time_step, end_time, compare_time (s), reference_lambda (N), alpha_study_deg (deg) — each
+defaulting to the vehicle file's value (NaN or [] in a params file means "from the vehicle
+file"; the resolved value is logged) — method, real_time_factor
 (0 = as fast as possible, 1 = wall-clock pace), autostart, wait_for_subscribers. A change takes
 effect at the next sweep; a running sweep keeps the values it started with.
 
@@ -18,6 +20,7 @@ only paces it and converts its samples to messages.
 
 from __future__ import annotations
 
+import functools
 import math
 import sys
 import threading
@@ -46,6 +49,7 @@ from launchdiv_ros.nodes._base import (
     DOUBLE_ARRAY,
     INTEGER,
     STRING,
+    declare_from_vehicle,
     descriptor,
     run_node,
     vehicle_path,
@@ -117,22 +121,23 @@ class StructuralResponseNode(Node):
         self.vehicle = load_vehicle(vehicle_path(config))
         analysis, flight = self.vehicle.analysis, self.vehicle.flight
         declare = self.declare_parameter
-        declare("lambda_values", [float(v) for v in analysis.lambda_values],
-                descriptor("λ = q∞·A_ref of each run, N (> 0, run in increasing order)",
-                           kind=DOUBLE_ARRAY))
-        declare("alpha_deg", float(flight.alpha_deg),
-                descriptor("gust angle of attack α0, deg (non-zero)", kind=DOUBLE,
-                           float_range=(-20.0, 20.0)))
-        declare("time_step", float(analysis.time_step),
-                descriptor("Δt, s", kind=DOUBLE, float_range=(1e-7, 1.0)))
-        declare("end_time", float(analysis.end_time),
-                descriptor("end of each run, s", kind=DOUBLE, float_range=(1e-7, 100.0)))
-        declare("compare_time", float(analysis.compare_time),
-                descriptor("t_compare of the slope criterion, s (<= end_time)", kind=DOUBLE,
-                           float_range=(0.0, 100.0)))
-        declare("reference_lambda", float(flight.reference_lambda),
-                descriptor("operating λ_ref, N, for the margin", kind=DOUBLE,
-                           float_range=(1e-6, 1e12)))
+        from_vehicle = functools.partial(declare_from_vehicle, self)
+        from_vehicle("lambda_values", [float(v) for v in analysis.lambda_values],
+                     descriptor("λ = q∞·A_ref of each run, N (> 0, run in increasing order)",
+                                kind=DOUBLE_ARRAY))
+        from_vehicle("alpha_deg", float(flight.alpha_deg),
+                     descriptor("gust angle of attack α0, deg (non-zero)", kind=DOUBLE,
+                                float_range=(-20.0, 20.0)))
+        from_vehicle("time_step", float(analysis.time_step),
+                     descriptor("Δt, s", kind=DOUBLE, float_range=(1e-7, 1.0)))
+        from_vehicle("end_time", float(analysis.end_time),
+                     descriptor("end of each run, s", kind=DOUBLE, float_range=(1e-7, 100.0)))
+        from_vehicle("compare_time", float(analysis.compare_time),
+                     descriptor("t_compare of the slope criterion, s (<= end_time)", kind=DOUBLE,
+                                float_range=(0.0, 100.0)))
+        from_vehicle("reference_lambda", float(flight.reference_lambda),
+                     descriptor("operating λ_ref, N, for the margin", kind=DOUBLE,
+                                float_range=(1e-6, 1e12)))
         declare("method", "held",
                 descriptor("time stepping: held (the paper's) or exact", kind=STRING,
                            constraints="one of " + ", ".join(METHODS)))
@@ -142,10 +147,10 @@ class StructuralResponseNode(Node):
         # issue 7: the paper's Fig. 5 α study, recorded with the run (one-run sweeps, run first)
         declare("alpha_study", False,
                 descriptor("also run the α study: one-run sweeps before the λ sweep", kind=BOOL))
-        declare("alpha_study_deg", [float(a) for a in analysis.alpha_study_deg] or [0.0],
-                descriptor("α0 of the α-study runs, deg, each at the swept λ nearest "
-                           "reference_lambda (the sweep's own α0 and 0 are skipped)",
-                           kind=DOUBLE_ARRAY))
+        from_vehicle("alpha_study_deg", [float(a) for a in analysis.alpha_study_deg] or [0.0],
+                     descriptor("α0 of the α-study runs, deg, each at the swept λ nearest "
+                                "reference_lambda (the sweep's own α0 and 0 are skipped)",
+                                kind=DOUBLE_ARRAY))
         declare("autostart", False,
                 descriptor("start a sweep as soon as the inputs are there", kind=BOOL))
         declare("wait_for_subscribers", 0,

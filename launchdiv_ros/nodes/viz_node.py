@@ -12,7 +12,8 @@ positions x_j (m), ``/launchdiv/response/state`` for the deflections y_j (m) and
 
 Parameters: ``config`` (vehicle YAML, read-only; empty = the sample), ``resolution`` (mesh
 preset, read-only: coarse, default, fine), ``mach`` (0 … 0.95), ``alpha_deg`` (−20 … 20, the
-incidence of the Cp colouring), ``exaggeration`` (> 0, display scale of y), ``decimation`` (≥ 1).
+incidence of the Cp colouring; both NaN = the vehicle's flight values),
+``exaggeration`` (> 0, display scale of y), ``decimation`` (≥ 1).
 The node computes no physics: core.aero meshes and solves, launchdiv_ros.viz builds the markers.
 """
 
@@ -38,6 +39,7 @@ from launchdiv_ros.nodes._base import (
     DOUBLE,
     INTEGER,
     STRING,
+    declare_from_vehicle,
     descriptor,
     parameter_value,
     run_node,
@@ -75,12 +77,12 @@ class VizNode(Node):
         if self.resolution not in RESOLUTIONS:
             raise InputError(f"resolution = {self.resolution!r}: must be one of "
                              + ", ".join(RESOLUTIONS))
-        self.declare_parameter("mach", float(self.vehicle.flight.mach),
-                               descriptor("free-stream Mach number of the Cp view", kind=DOUBLE,
-                                          float_range=(0.0, 0.95)))
-        self.declare_parameter("alpha_deg", float(self.vehicle.flight.alpha_deg),
-                               descriptor("incidence of the Cp view, deg", kind=DOUBLE,
-                                          float_range=(-20.0, 20.0)))
+        declare_from_vehicle(self, "mach", float(self.vehicle.flight.mach),
+                             descriptor("free-stream Mach number of the Cp view", kind=DOUBLE,
+                                        float_range=(0.0, 0.95)))
+        declare_from_vehicle(self, "alpha_deg", float(self.vehicle.flight.alpha_deg),
+                             descriptor("incidence of the Cp view, deg", kind=DOUBLE,
+                                        float_range=(-20.0, 20.0)))
         self.declare_parameter("exaggeration", viz.DEFAULT_EXAGGERATION,
                                descriptor("display scale of the deflection (z = k·y)",
                                           kind=DOUBLE, float_range=(1e-6, 1e6)))
@@ -95,6 +97,8 @@ class VizNode(Node):
         self._count = 0
         self._lock = threading.Lock()
         self._solver: threading.Thread | None = None
+        self._closing = False
+        self._closing_lock = threading.Lock()
         self.create_subscription(Float64MultiArray, topics.MODES, self._on_modes,
                                  topics.qos_profile(topics.MODES))
         self.create_subscription(Float64MultiArray, topics.LOADS, self._on_loads,
@@ -121,11 +125,21 @@ class VizNode(Node):
             except Exception as err:  # a failed solve must not take the node down
                 self.get_logger().error(f"surface: panel solve failed: {err}")
                 return
-            self.surface_publisher.publish(message)
+            with self._closing_lock:  # close() may be destroying the node meanwhile
+                if self._closing:
+                    return
+                self.surface_publisher.publish(message)
             self.get_logger().info(f"surface published: M = {mach:g}, α = {alpha:g}°")
 
         self._solver = threading.Thread(target=work, name="viz-surface", daemon=True)
         self._solver.start()
+
+    def close(self) -> None:
+        """Before the node is destroyed: a surface solve still running must not publish."""
+        with self._closing_lock:
+            self._closing = True
+        if self._solver is not None:
+            self._solver.join(timeout=0.1)
 
     def _validate(self, parameters: Sequence[Any]) -> SetParametersResult:
         for parameter in parameters:
@@ -185,10 +199,6 @@ class VizNode(Node):
         self.deformation_publisher.publish(viz.deformation_markers(
             x, sample.deflection, time_s=sample.t, run_id=sample.run_id,
             exaggeration=float(parameter_value(self, "exaggeration"))))
-
-    def close(self) -> None:
-        if self._solver is not None:
-            self._solver.join(timeout=0.1)
 
 
 def main(args: Sequence[str] | None = None) -> int:
