@@ -19,7 +19,10 @@ unless the name says deg, ω in rad/s, x in m from the nose tip).
 from __future__ import annotations
 
 import math
+import os
+import threading
 from collections.abc import Callable
+from concurrent.futures import Executor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -423,46 +426,78 @@ FIGURES: tuple[tuple[str, str], ...] = (
 )
 
 
-def _figure_makers(data: ReportData) -> dict[str, Callable[[Path], Any] | str]:
-    """name -> a function drawing it at a path, or the reason it cannot be drawn."""
-    makers: dict[str, Callable[[Path], Any] | str] = {}
+# A figure task is (a module-level drawing function, its arguments); the path is appended when it
+# runs. Module-level functions and plain data pickle, so a task runs the same in this process or
+# in a worker of the figure pool (a lambda would not cross the process boundary).
+FigureTask = tuple[Callable[..., Any], tuple[Any, ...]]
+
+# The tasks in the order the pool is fed: the slowest first, so the two workers finish together.
+_COST_ORDER = ("fig2_modes.png", "fig6b_divergence.png", "fig1_structure.png",
+               "fig3_mesh_cp.png", "fig6a_lambda_study.png", "fig4_loads.png",
+               "fig5_alpha_study.png")
+
+
+def figure_tasks(data: ReportData) -> dict[str, FigureTask | str]:
+    """name -> the (function, args) task drawing it (call ``function(*args, path)``), or the
+    reason it cannot be drawn (missing data)."""
+    tasks: dict[str, FigureTask | str] = {}
     if data.structure is not None:
-        from launchdiv_ros.plots.structure import plot_structure
-
-        s = data.structure
-        makers["fig1_structure.png"] = lambda p: plot_structure(
-            s.x, s.mass, s.rotary_inertia, s.flexural_rigidity, p, title=data.title)
+        tasks["fig1_structure.png"] = (_plot_structure, (data.structure, data.title))
     else:
-        makers["fig1_structure.png"] = f"no structure ({topics.STRUCTURE})"
+        tasks["fig1_structure.png"] = f"no structure ({topics.STRUCTURE})"
     if data.basis is not None:
-        makers["fig2_modes.png"] = lambda p: _plot_modes(data.basis, p)
+        tasks["fig2_modes.png"] = (_plot_modes, (data.basis,))
     else:
-        makers["fig2_modes.png"] = "no modal basis"
+        tasks["fig2_modes.png"] = "no modal basis"
     if data.surface is not None:
-        makers["fig3_mesh_cp.png"] = lambda p: _plot_surface(data.surface, p)
+        tasks["fig3_mesh_cp.png"] = (_plot_surface, (data.surface,))
     else:
-        makers["fig3_mesh_cp.png"] = f"no surface Cp ({topics.VIZ_SURFACE})"
+        tasks["fig3_mesh_cp.png"] = f"no surface Cp ({topics.VIZ_SURFACE})"
     if data.loads is not None:
-        makers["fig4_loads.png"] = lambda p: _plot_loads(data.loads, p)
+        tasks["fig4_loads.png"] = (_plot_loads, (data.loads,))
     else:
-        makers["fig4_loads.png"] = f"no station loads ({topics.LOADS})"
-    from launchdiv_ros.plots.response import plot_divergence, plot_response
-
+        tasks["fig4_loads.png"] = f"no station loads ({topics.LOADS})"
     if data.alpha_runs:
-        makers["fig5_alpha_study.png"] = lambda p: plot_response(list(data.alpha_runs), p)
+        lam = data.alpha_runs[0].lambda_N
+        tasks["fig5_alpha_study.png"] = (_plot_response, (
+            tuple(data.alpha_runs), f"α study at λ = {lam:g} N: the gust incidence α0 varied",
+            "alpha"))
     else:
-        makers["fig5_alpha_study.png"] = "no α study (one λ at two or more α0)"
-    responses = [r.response for r in data.sweep.runs if r.response is not None] \
-        if data.sweep else []
+        tasks["fig5_alpha_study.png"] = "no α study (one λ at two or more α0)"
+    responses = tuple(r.response for r in data.sweep.runs if r.response is not None) \
+        if data.sweep else ()
     if responses:
-        makers["fig6a_lambda_study.png"] = lambda p: plot_response(responses, p)
+        degrees = math.degrees(responses[0].alpha0_rad)
+        tasks["fig6a_lambda_study.png"] = (_plot_response, (
+            responses, f"λ study at α0 = {degrees:g}°: the divergence parameter λ varied",
+            "lambda"))
     else:
-        makers["fig6a_lambda_study.png"] = "no response histories"
+        tasks["fig6a_lambda_study.png"] = "no response histories"
     if data.sweep is not None and data.sweep.runs:
-        makers["fig6b_divergence.png"] = lambda p: plot_divergence(data.sweep, p, data.boundary)
+        tasks["fig6b_divergence.png"] = (_plot_divergence, (data.sweep, data.boundary))
     else:
-        makers["fig6b_divergence.png"] = "no λ sweep"
-    return makers
+        tasks["fig6b_divergence.png"] = "no λ sweep"
+    return tasks
+
+
+def _plot_structure(structure: StructureTable, title: str, path: Path) -> Any:
+    from launchdiv_ros.plots.structure import plot_structure
+
+    s = structure
+    return plot_structure(s.x, s.mass, s.rotary_inertia, s.flexural_rigidity, path, title=title)
+
+
+def _plot_response(responses: tuple[GustResponse, ...], title: str, varied: str,
+                   path: Path) -> Any:
+    from launchdiv_ros.plots.response import plot_response
+
+    return plot_response(list(responses), path, title=title, varied=varied)
+
+
+def _plot_divergence(sweep: DivergenceSweep, boundary: Any, path: Path) -> Any:
+    from launchdiv_ros.plots.response import plot_divergence
+
+    return plot_divergence(sweep, path, boundary)
 
 
 def _plot_modes(basis: Any, path: Path) -> Any:
@@ -488,33 +523,162 @@ def _plot_loads(loads: StationLoads, path: Path) -> Any:
 def _plot_surface(surface: SurfaceCp, path: Path) -> Any:
     from launchdiv_ros.plots import mesh
 
-    label = f"C_p at M = {surface.mach:g}, α = {surface.alpha_deg:g}°"
+    label = f"$C_p$ at M = {surface.mach:g}, α = {surface.alpha_deg:g}°"
     return mesh.plot_mesh(surface.mesh(), surface.cp, path, value_label=label)
 
 
+def _draw(function: Callable[..., Any], args: tuple[Any, ...], path: Path) -> str | None:
+    """Run one figure task; None when drawn, else why not (a plot module not installed)."""
+    try:
+        function(*args, path)
+    except ModuleNotFoundError as err:  # a plot module of another pillar not installed
+        return f"plot module unavailable ({err})"
+    return None
+
+
+_PLOT_MODULES = ("matplotlib.pyplot", "launchdiv_ros.report", "launchdiv_ros.plots.structure",
+                 "launchdiv_ros.plots.modes", "launchdiv_ros.plots.mesh",
+                 "launchdiv_ros.plots.aero", "launchdiv_ros.plots.response",
+                 "launchdiv_ros.plots.warm")
+
+
+def _warm_worker() -> None:
+    """Pool initializer: import matplotlib and the plot modules once per worker, while the
+    parent is still reading the bag, so the first figure does not pay for them."""
+    import contextlib
+    import importlib
+
+    for name in _PLOT_MODULES:
+        with contextlib.suppress(ModuleNotFoundError):  # the task needing it reports it missing
+            importlib.import_module(name)
+
+
+def _noop() -> None:
+    return None
+
+
+def default_workers() -> int:
+    """Figure workers by default: one per core, at most two (seven figures; more workers only
+    add start-up). 1 means draw in this process."""
+    return max(1, min(2, os.cpu_count() or 1))
+
+
+def figure_pool(workers: int | None = None) -> Executor | None:
+    """A started process pool for the figures, or None for serial drawing (workers ≤ 1, or no
+    process pool on this platform). Its workers come from a fresh interpreter ("forkserver",
+    else "spawn"), never a fork of this process: the caller (``launchdiv run``) may hold DDS
+    threads, which a forked child would inherit mid-lock. The workers start at once and import
+    matplotlib in the background; shut the pool down (``with`` or ``.shutdown()``) when done."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    count = default_workers() if workers is None else int(workers)
+    if count <= 1:
+        return None
+    methods = multiprocessing.get_all_start_methods()
+    method = "forkserver" if "forkserver" in methods else "spawn"
+    context = multiprocessing.get_context(method)
+    if method == "forkserver":
+        # the server imports matplotlib once and forks every worker from that warm state
+        context.set_forkserver_preload(list(_PLOT_MODULES))
+    try:
+        pool = ProcessPoolExecutor(max_workers=count, mp_context=context,
+                                   initializer=_warm_worker)
+    except (OSError, ImportError, NotImplementedError):  # no semaphores / no subprocesses here
+        return None
+
+    def start_workers() -> None:
+        # workers are spawned on demand, one per submit; starting the first waits for the
+        # forkserver to import matplotlib (≈ 1 s): do it off the caller's thread, in parallel
+        # with its bag read. A submit of the caller's meanwhile simply waits for the same start.
+        try:
+            for _ in range(count):
+                pool.submit(_noop)
+        except RuntimeError:  # shut down before it started
+            pass
+
+    threading.Thread(target=start_workers, name="figure-pool-start", daemon=True).start()
+    return pool
+
+
 def write_report(data: ReportData, out_dir: str | Path, *,
-                 progress: ProgressCallback | None = None) -> ReportFiles:
-    """Draw every figure the data allows and write ``report.md`` in ``out_dir`` (created)."""
+                 progress: ProgressCallback | None = None, workers: int | None = None,
+                 pool: Executor | None = None) -> ReportFiles:
+    """Draw every figure the data allows and write ``report.md`` in ``out_dir`` (created).
+
+    The figures are drawn on ``pool`` when given (see :func:`figure_pool`), else on a pool of
+    ``workers`` processes (default :func:`default_workers`; 1 draws them here, one after the
+    other). Either way the same files are written; ``progress(done, total)`` is called as each
+    figure is finished (or found missing), in completion order.
+    """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     figures: dict[str, Path] = {}
     missing: dict[str, str] = {}
-    makers = _figure_makers(data)
-    for done, (name, _caption) in enumerate(FIGURES):
-        maker = makers[name]
-        if isinstance(maker, str):
-            missing[name] = maker
+    tasks = figure_tasks(data)
+    total = len(FIGURES)
+    done = 0
+
+    def finished(name: str, reason: str | None) -> None:
+        nonlocal done
+        if reason is None:
+            figures[name] = out / name
         else:
-            try:
-                maker(out / name)
-                figures[name] = out / name
-            except ModuleNotFoundError as err:  # a plot module of another pillar not installed
-                missing[name] = f"plot module unavailable ({err})"
+            missing[name] = reason
+        done += 1
         if progress is not None:
-            progress(done + 1, len(FIGURES))
+            progress(done, total)
+
+    drawable = [name for name in _COST_ORDER if not isinstance(tasks[name], str)]
+    for name, _caption in FIGURES:
+        task = tasks[name]
+        if isinstance(task, str):
+            finished(name, task)
+    own_pool = None
+    if pool is None and len(drawable) > 1 and (workers is None or workers > 1):
+        pool = own_pool = figure_pool(workers)
+    try:
+        if pool is None:
+            for name in drawable:
+                function, args = tasks[name]  # type: ignore[misc]
+                finished(name, _draw(function, args, out / name))
+        else:
+            _draw_on(pool, {name: tasks[name] for name in drawable}, out,  # type: ignore[misc]
+                     finished)
+    finally:
+        if own_pool is not None:
+            own_pool.shutdown()
+    # the markdown lists the figures in the paper's order whatever order they were drawn in
+    figures = {name: figures[name] for name, _ in FIGURES if name in figures}
+    missing = {name: missing[name] for name, _ in FIGURES if name in missing}
     markdown = out / "report.md"
     markdown.write_text(render_markdown(data, figures, missing), encoding="utf-8")
     return ReportFiles(markdown, figures, missing)
+
+
+def _draw_on(pool: Executor, tasks: dict[str, FigureTask], out: Path,
+             finished: Callable[[str, str | None], None]) -> None:
+    """Draw ``tasks`` on ``pool``; a pool that breaks (a worker killed) leaves its unfinished
+    figures to be drawn here, so a report is never lost to the pool."""
+    from concurrent.futures import as_completed
+    from concurrent.futures.process import BrokenProcessPool
+
+    try:
+        futures = {pool.submit(_draw, function, args, out / name): name
+                   for name, (function, args) in tasks.items()}
+    except (BrokenProcessPool, RuntimeError):
+        futures = {}
+    left = dict(tasks)
+    try:
+        for future in as_completed(futures):
+            name = futures[future]
+            reason = future.result()
+            del left[name]
+            finished(name, reason)
+    except BrokenProcessPool:
+        pass
+    for name, (function, args) in left.items():
+        finished(name, _draw(function, args, out / name))
 
 
 def _g(value: float | None, spec: str = ".6g") -> str:
@@ -630,7 +794,16 @@ def figure_list(files: ReportFiles) -> list[str]:
     return out
 
 
-def write_bag_report(bag: str | Path, out_dir: str | Path, **kwargs: Any) -> ReportFiles:
-    """Shortcut: :func:`report_data_from_bag` then :func:`write_report`."""
-    return write_report(report_data_from_bag(bag), out_dir, **kwargs)
+def write_bag_report(bag: str | Path, out_dir: str | Path, *,
+                     progress: ProgressCallback | None = None,
+                     workers: int | None = None) -> ReportFiles:
+    """:func:`report_data_from_bag` then :func:`write_report`; the figure pool is started first
+    so its workers import matplotlib while this process reads the bag (the bag is read once)."""
+    pool = figure_pool(workers)
+    try:
+        data = report_data_from_bag(bag)
+        return write_report(data, out_dir, progress=progress, workers=workers, pool=pool)
+    finally:
+        if pool is not None:
+            pool.shutdown()
 

@@ -265,3 +265,45 @@ def test_analyze_cli_writes_the_report(from_bag, tmp_path: Path, capsys) -> None
     assert sorted(document["report"]["figures"]) == sorted(name for name, _ in report.FIGURES)
     text = (tmp_path / "rep" / "report.md").read_text(encoding="utf-8")
     assert f"λ_div = {data.sweep.lambda_div:.6g} N" in text
+
+
+def test_parallel_and_serial_reports_draw_the_same_figures(from_bag, tmp_path: Path) -> None:
+    """The figure pool (forkserver/spawn workers fed picklable tasks) writes the same figures,
+    pixel for pixel, as drawing them one after the other in this process."""
+    import matplotlib.image
+
+    bag, data = from_bag
+    serial = report.write_report(data, tmp_path / "serial", workers=1)
+    calls: list[tuple[int, int]] = []
+    parallel = report.write_bag_report(bag, tmp_path / "parallel", workers=2,
+                                       progress=lambda d, n: calls.append((d, n)))
+    assert list(parallel.figures) == list(serial.figures) == [name for name, _ in report.FIGURES]
+    assert parallel.missing == serial.missing == {}
+    assert [d for d, _ in calls] == list(range(1, len(report.FIGURES) + 1))
+    for name, path in parallel.figures.items():
+        _assert_real_figure(path)
+        np.testing.assert_array_equal(matplotlib.image.imread(path),
+                                      matplotlib.image.imread(serial.figures[name]), name)
+    assert parallel.markdown.read_text(encoding="utf-8") == \
+        serial.markdown.read_text(encoding="utf-8")
+
+
+def test_a_pool_that_fails_leaves_the_figures_to_this_process(from_bag, tmp_path: Path) -> None:
+    _, data = from_bag
+    pool = report.figure_pool(2)
+    assert pool is not None, "this platform should have a process pool"
+    pool.shutdown()  # every submit now fails: the report must still be complete
+    files = report.write_report(data, tmp_path, pool=pool)
+    assert files.missing == {} and len(files.figures) == len(report.FIGURES)
+
+
+def test_robust_colour_range_ignores_the_extremes() -> None:
+    from launchdiv_ros.plots.mesh import robust_range
+
+    values = np.arange(101.0)  # percentile p of 0 … 100 is p itself (linear interpolation)
+    values[0] = -1e6  # one stagnation-like outlier must not set the range
+    low, high, clipped = robust_range(values, (2.0, 98.0))
+    assert (low, high) == pytest.approx((2.0, 98.0), abs=1e-12)
+    assert clipped == 4  # -1e6 and 1 below; 99 and 100 above
+    assert robust_range(np.full(5, 3.0)) == (3.0, 4.0, 0)  # constant field: a unit range
+    assert robust_range([np.nan, np.nan]) == (0.0, 1.0, 0)

@@ -23,14 +23,18 @@ def plot_sectional_loads(loads: StationLoads, path: str | Path, title: str = "")
     if edges.size != loads.stations_x.size + 1:
         mid = 0.5 * (loads.stations_x[1:] + loads.stations_x[:-1])
         edges = np.concatenate([[0.0], mid, [loads.stations_x[-1]]])
-    fig, (ax_n, ax_m) = plt.subplots(2, 1, figsize=(8.0, 6.0), sharex=True)
+    # a fixed layout: two stacked axes with known labels need no tight_layout text passes
+    fig, (ax_n, ax_m) = plt.subplots(
+        2, 1, figsize=(8.0, 6.0), sharex=True,
+        gridspec_kw={"left": 0.85 / 8.0, "right": 1.0 - 0.2 / 8.0, "bottom": 0.55 / 6.0,
+                     "top": 1.0 - 0.45 / 6.0, "hspace": 0.12})
     ax_n.stairs(loads.cn_alpha, edges, fill=True, alpha=0.35, label="segment C$_{Nα,j}$")
     ax_n.plot(loads.stations_x, loads.cn_alpha, "o", markersize=4, color="C0")
     ax_n.plot(edges[1:], np.cumsum(loads.cn_alpha), "s--", markersize=3, color="C3",
               label=f"running sum (total {loads.total_cn_alpha:.3g})")
     ax_n.axvline(loads.x_cp, color="k", linestyle=":", label=f"x$_{{cp}}$ = {loads.x_cp:.3g} m")
     ax_n.set_ylabel("C$_{Nα,j}$ (1/rad)")
-    ax_n.legend(fontsize=8)
+    ax_n.legend(fontsize=8, loc="upper left")
     ax_n.grid(alpha=0.3)
     ax_m.stairs(loads.cm_alpha, edges, fill=True, alpha=0.35, color="C2")
     ax_m.plot(loads.stations_x, loads.cm_alpha, "o", markersize=4, color="C2")
@@ -41,8 +45,7 @@ def plot_sectional_loads(loads: StationLoads, path: str | Path, title: str = "")
     fig.suptitle(title or f"Sectional load slopes, M = {loads.mach:g} "
                  f"(A$_{{ref}}$ = {loads.reference_area:.4g} m², d = {loads.reference_length:g} m)",
                  fontsize=10)
-    fig.tight_layout()
     out = Path(path)
-    fig.savefig(out, dpi=120)
+    fig.savefig(out, dpi=110)
     plt.close(fig)
     return out

@@ -17,6 +17,25 @@ from numpy.typing import ArrayLike
 
 from launchdiv_ros.core.aero.mesh import BASE, BODY, FIN, PanelMesh
 
+ROBUST_PERCENTILES = (2.0, 98.0)
+
+
+def robust_range(values: ArrayLike, percentiles: tuple[float, float] = ROBUST_PERCENTILES
+                 ) -> tuple[float, float, int]:
+    """(low, high, clipped): the colour range of ``values`` between the two percentiles (NaN
+    ignored; a constant field gets a unit range) and how many values fall outside it."""
+    data = np.asarray(values, dtype=float).ravel()
+    finite = data[np.isfinite(data)]
+    if finite.size == 0:
+        return 0.0, 1.0, 0
+    low, high = (float(v) for v in np.percentile(finite, percentiles))
+    if not high > low:
+        low, high = float(finite.min()), float(finite.max())
+    if not high > low:
+        return low, low + 1.0, 0
+    clipped = int(np.count_nonzero((finite < low) | (finite > high)))
+    return low, high, clipped
+
 
 def _unwrapped_body(mesh: PanelMesh) -> tuple[list[np.ndarray], np.ndarray]:
     """Body-side panels as (x [m], roll angle φ [deg]) polygons; φ = 0 on top, 90 starboard."""
@@ -60,11 +79,14 @@ def plot_mesh(mesh: PanelMesh, values: ArrayLike | None = None, path: str | Path
         colours = np.asarray(values, dtype=float).ravel()
         if colours.shape != (n,):
             raise ValueError(f"values: {colours.size} given, the mesh has {n} panels")
-        finite = colours[np.isfinite(colours)]
-        low, high = (float(finite.min()), float(finite.max())) if finite.size else (0.0, 1.0)
-        norm = Normalize(vmin=low, vmax=high if high > low else low + 1.0)
+        low, high, clipped = robust_range(colours, ROBUST_PERCENTILES)
+        norm = Normalize(vmin=low, vmax=high)
         cmap = plt.get_cmap("coolwarm")
-        label = value_label
+        lo_pct, hi_pct = ROBUST_PERCENTILES
+        # a few extreme panels (a stagnation point, the base edge) would otherwise set the
+        # range and leave the rest of the body one colour: say how the range was chosen
+        label = (f"{value_label}\n(colours span the {lo_pct:g}–{hi_pct:g} percentiles of the "
+                 f"panels; {clipped} beyond: end colours)")
     face = cmap(norm(colours))
 
     figure = plt.figure(figsize=(11.0, 8.0))
@@ -97,9 +119,12 @@ def plot_mesh(mesh: PanelMesh, values: ArrayLike | None = None, path: str | Path
         flat.set_yticks(np.arange(-180.0, 181.0, 90.0))
     flat.set_xlabel("x from the nose tip [m]")
     flat.set_ylabel("roll angle φ [deg] (0 top, 90 starboard)")
-    flat.set_title("(b) body side, unwrapped")
+    flat.set_title("(b) body side, unwrapped (white slivers: the fin roots)"
+                   if fins else "(b) body side, unwrapped")
     mappable = plt.cm.ScalarMappable(norm=norm, cmap=cmap)
-    figure.colorbar(mappable, cax=figure.add_axes((0.88, 0.1, 0.02, 0.8)), label=label)
+    extend = "neither" if values is None else "both"
+    figure.colorbar(mappable, cax=figure.add_axes((0.88, 0.1, 0.02, 0.8)), label=label,
+                    extend=extend)
     if title:
         figure.suptitle(title)
     target = Path(path)

@@ -27,8 +27,12 @@ def plot_structure(x: ArrayLike, mass: ArrayLike, rotary_inertia: ArrayLike,
     n = stations.size
     if masses.shape != (n,) or inertia.shape != (n,) or rigidity.shape != (max(n - 1, 0),):
         raise ValueError("need N stations, N masses, N rotary inertias and N − 1 rigidities")
-    figure, (top, middle, bottom) = plt.subplots(3, 1, figsize=(7.5, 8.0), sharex=True,
-                                                 layout="constrained")
+    # a fixed layout: three stacked axes with known labels need no layout engine's text passes
+    top_margin = 0.75 if title else 0.45
+    figure, (top, middle, bottom) = plt.subplots(
+        3, 1, figsize=(7.5, 8.0), sharex=True,
+        gridspec_kw={"left": 0.9 / 7.5, "right": 1.0 - 0.2 / 7.5, "bottom": 0.55 / 8.0,
+                     "top": 1.0 - top_margin / 8.0, "hspace": 0.3})
     top.stem(stations, masses, basefmt=" ")
     top.set_ylabel("lumped mass m [kg]")
     top.set_title(f"(a) lumped masses, total {masses.sum():.1f} kg")
@@ -40,6 +44,7 @@ def plot_structure(x: ArrayLike, mass: ArrayLike, rotary_inertia: ArrayLike,
         bottom.stairs(rigidity, edges, color="C2", lw=2, baseline=None)
         bottom.plot(stations, np.zeros(n), "|", color="0.4", ms=10, label="stations")
         bottom.set_ylim(0.0, 1.15 * rigidity.max())
+        bottom.ticklabel_format(axis="y", style="sci", scilimits=(-3, 4), useMathText=True)
         bottom.legend(fontsize=8, loc="lower right")
     bottom.set_ylabel("flexural rigidity EI [N·m²]")
     bottom.set_xlabel("x from the nose tip [m]")
