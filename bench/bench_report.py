@@ -2,9 +2,9 @@
 
 Usage: ``python bench/bench_report.py [BAG] [--repeat N]``; BAG defaults to a fresh
 ``launchdiv run --no-report`` of the sample vehicle in a temporary directory. Each repeat writes
-the report both ways (alternating which goes first, so machine load hits both alike) and the
-script prints the best and median times and the ratio parallel/serial from this same run, and
-checks both ways wrote the same set of files.
+the report both ways, each in a fresh interpreter (alternating which goes first, so machine
+load hits both alike); the script prints the best and median times and the ratio
+parallel/serial from this same run, and checks both ways wrote the same set of files.
 """
 
 from __future__ import annotations
@@ -14,17 +14,27 @@ import statistics
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
+
+_ONE_REPORT = """
+import json, sys, time
+start = time.perf_counter()
+from launchdiv_ros.report import write_bag_report
+files = write_bag_report(sys.argv[1], sys.argv[2], workers=int(sys.argv[3]))
+print(json.dumps({"seconds": time.perf_counter() - start,
+                  "files": sorted([*files.figures, files.markdown.name])}))
+"""
 
 
 def _time_report(bag: Path, out: Path, workers: int) -> tuple[float, set[str]]:
-    from launchdiv_ros.report import write_bag_report
+    """One report in a fresh interpreter, as ``launchdiv run`` pays it: the import of the report
+    module, the bag read, matplotlib's start-up and every figure (interpreter start excluded)."""
+    import json
 
-    start = time.perf_counter()
-    files = write_bag_report(bag, out, workers=workers)
-    elapsed = time.perf_counter() - start
-    return elapsed, set(files.figures) | {files.markdown.name}
+    done = subprocess.run([sys.executable, "-c", _ONE_REPORT, str(bag), str(out), str(workers)],
+                          check=True, capture_output=True, text=True)
+    result = json.loads(done.stdout.strip().splitlines()[-1])
+    return float(result["seconds"]), set(result["files"])
 
 
 def main() -> int:

@@ -795,15 +795,20 @@ def figure_list(files: ReportFiles) -> list[str]:
 
 
 def write_bag_report(bag: str | Path, out_dir: str | Path, *,
-                     progress: ProgressCallback | None = None,
-                     workers: int | None = None) -> ReportFiles:
-    """:func:`report_data_from_bag` then :func:`write_report`; the figure pool is started first
-    so its workers import matplotlib while this process reads the bag (the bag is read once)."""
-    pool = figure_pool(workers)
+                     progress: ProgressCallback | None = None, workers: int | None = None,
+                     pool: Executor | None = None) -> ReportFiles:
+    """:func:`report_data_from_bag` then :func:`write_report` (the bag is read once).
+
+    Without ``pool`` a figure pool is started first, so its workers import matplotlib while
+    this process reads the bag, and shut down at the end. A caller that knows a report will
+    follow (``launchdiv run``) may start :func:`figure_pool` earlier and pass it; the caller
+    then shuts it down."""
+    own_pool = figure_pool(workers) if pool is None else None
     try:
         data = report_data_from_bag(bag)
-        return write_report(data, out_dir, progress=progress, workers=workers, pool=pool)
+        return write_report(data, out_dir, progress=progress, workers=workers,
+                            pool=pool or own_pool)
     finally:
-        if pool is not None:
-            pool.shutdown()
+        if own_pool is not None:
+            own_pool.shutdown()
 

@@ -37,7 +37,12 @@ def plot_response(responses: GustResponse | Sequence[GustResponse], path: str | 
     legend then lists only it (the common one goes in the title); empty lists both. The legend
     sits outside the axes so it never covers a curve."""
     runs = [responses] if isinstance(responses, GustResponse) else list(responses)
-    figure, axes = plt.subplots(figsize=(8.5, 4.6), layout="constrained")
+    # a fixed layout (margins in inches), the legend in the right margin: no layout engine
+    # measuring every text, and the legend can never cover a curve
+    width, height, legend_in = 8.8, 4.6, 1.9
+    right = 1.0 - (legend_in + 0.1) / width
+    figure, axes = plt.subplots(figsize=(width, height), gridspec_kw={
+        "left": 0.8 / width, "right": right, "bottom": 0.55 / height, "top": 1.0 - 0.35 / height})
     colours = _run_colours(len(runs))
     handles = []
     for colour, response in zip(colours, runs, strict=True):
@@ -60,8 +65,8 @@ def plot_response(responses: GustResponse | Sequence[GustResponse], path: str | 
     axes.set_ylabel("local incidence φ = α0 − ψ [rad]")
     axes.set_title(title or "Sharp-edged gust response: nose and tail slopes", fontsize=10)
     axes.grid(True, alpha=0.3)
-    figure.legend(handles=handles + style, loc="outside right upper", fontsize=8,
-                  frameon=False)
+    figure.legend(handles=handles + style, loc="upper left", fontsize=8, frameon=False,
+                  bbox_to_anchor=(right + 0.01, 1.0 - 0.3 / height))
     target = Path(path)
     figure.savefig(target, dpi=110)
     plt.close(figure)
@@ -74,7 +79,11 @@ def plot_divergence(
     """Left: Δφ (rad) against λ (N) with λ_div (and the exact boundary) marked. Right: φ_average
     (rad) against time (s) for every λ, with t_compare and φ_initial (the paper's Fig. 6b).
     Writes a PNG."""
-    figure, (left, right) = plt.subplots(1, 2, figsize=(12, 4.8), layout="constrained")
+    # a fixed layout (margins in inches; the right panel's legend in the right margin)
+    width, height = 12.6, 4.8
+    figure, (left, right) = plt.subplots(1, 2, figsize=(width, height), gridspec_kw={
+        "left": 0.85 / width, "right": 1.0 - 1.45 / width, "bottom": 0.55 / height,
+        "top": 1.0 - 0.35 / height, "wspace": 0.22})
     lambdas = np.array([run.lambda_N for run in sweep.runs])
     deltas = np.array([run.delta_phi for run in sweep.runs])
     stable = np.array([run.stable for run in sweep.runs])
