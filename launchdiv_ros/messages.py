@@ -571,6 +571,80 @@ def parse_state_cdr(data: bytes) -> RawState:
     return RawState(run_id, int(sec) + int(nanosec) * 1e-9, int(count), effort)
 
 
+class StateParser:
+    """:func:`parse_state_cdr` for a stream: the layout of the last message is remembered.
+
+    Within a run every sample has the same frame_id, the same names and three arrays of the
+    same length, so its bytes differ from the previous sample's only in the stamp and the
+    doubles. A message of the same size whose encapsulation header, frame_id, names and three
+    array lengths are byte for byte those of the last fully parsed one has the same layout: its
+    stamp and effort are read at the remembered offsets (one C-level comparison of the fixed
+    bytes instead of the walk; ~5 times cheaper at 100 stations). Anything else is parsed in
+    full, so a malformed or changed message is caught exactly as by parse_state_cdr.
+    """
+
+    def __init__(self) -> None:
+        self._size = -1
+        self._head = b""
+        self._fixed = b""  # bytes 12 … end of the names (frame_id length, frame_id, names)
+        self._lengths: tuple[tuple[int, bytes], ...] = ()  # (offset, 4 bytes) of each array size
+        self._run_id = ""
+        self._name_count = 0
+        self._stamp = struct.Struct("<iI")
+        self._dtype = "<f8"
+        self._effort = (0, 0)  # (byte offset in the buffer, count)
+        self.reused = 0  # messages read with a remembered layout
+
+    def parse(self, data: bytes) -> RawState:
+        """The RawState of one serialized JointState (as parse_state_cdr)."""
+        if (
+            len(data) == self._size
+            and data.startswith(self._head)
+            and data.startswith(self._fixed, 12)
+            and all(data.startswith(value, offset) for offset, value in self._lengths)
+        ):
+            sec, nanosec = self._stamp.unpack_from(data, 4)
+            self.reused += 1
+            offset, count = self._effort
+            effort = np.frombuffer(data, dtype=self._dtype, count=count, offset=offset)
+            return RawState(self._run_id, int(sec) + int(nanosec) * 1e-9, self._name_count,
+                            effort)
+        state = parse_state_cdr(data)
+        self._learn(bytes(data), state)
+        return state
+
+    def _learn(self, data: bytes, state: RawState) -> None:
+        # The offsets of the walk parse_state_cdr just did (it has validated the buffer).
+        kind = data[1]
+        endian = "<" if kind & 1 else ">"
+        wide = 8 if kind in (0, 1) else 4
+        body = memoryview(data)[4:]
+        u32 = struct.Struct(endian + "I").unpack_from
+        pos = 12 + u32(body, 8)[0]
+        pos = (pos + 3) & ~3
+        pos = _skip_strings(body, pos + 4, state.name_count, endian, len(body))
+        fixed_end = pos
+        lengths = []
+        for _ in range(3):
+            pos = (pos + 3) & ~3
+            n = u32(body, pos)[0]
+            lengths.append((4 + pos, data[4 + pos : 8 + pos]))
+            pos += 4
+            if n:
+                pos = (pos + wide - 1) & ~(wide - 1)
+            last = (4 + pos, n)
+            pos += 8 * n
+        self._size = len(data)
+        self._head = data[:4]
+        self._fixed = data[12 : 4 + fixed_end]
+        self._lengths = tuple(lengths)
+        self._run_id = state.run_id
+        self._name_count = state.name_count
+        self._stamp = struct.Struct(endian + "iI")
+        self._dtype = endian + "f8"
+        self._effort = last
+
+
 def _skip_strings(body: memoryview, pos: int, count: int, endian: str, size: int) -> int:
     """Position after ``count`` CDR strings from ``pos``. Station names share one length, so
     their length prefixes sit at a fixed stride: one strided read checks them all (native

@@ -129,3 +129,38 @@ def test_state_encoder_writes_the_message_state_to_message_builds(names) -> None
         raw = messages.parse_state_cdr(data)
         assert raw.t == messages.state_time(expected)
         assert np.array_equal(raw.local_incidence, alpha)
+
+
+def test_state_parser_remembers_the_layout_and_still_catches_every_change() -> None:
+    # Each message through one StateParser must read exactly as parse_state_cdr reads it alone.
+    rng = np.random.default_rng(11)
+    names = topics.station_names(100)
+
+    def state(run_id, t, n_pos, n_eff, station_names):
+        y, ydot = rng.normal(size=n_pos), rng.normal(size=n_pos)
+        msg = messages.state_to_message(run_id, t, y, ydot, rng.normal(size=n_eff), station_names)
+        return serialize_message(msg)
+
+    encoder = messages.StateEncoder("sweep01/run000", names)
+    stream = [encoder.encode(k * 1e-4, *rng.normal(size=(3, 100))) for k in range(5)]
+    stream += [
+        state("sweep01/run001", 0.0, 100, 100, names),  # a new run id, same size
+        state("sweep01/run001", 1e-4, 100, 100, names),
+        state("sweep01/run001", 2e-4, 100, 100, [n.replace("0", "x") for n in names]),
+        state("sweep01/run001", 3e-4, 101, 99, names),  # same size, arrays resized: malformed
+        state("sweep01/run001", 4e-4, 100, 100, names),
+        state("s", 5e-4, 3, 3, ["a", "b", "c"]),
+    ]
+    parser = messages.StateParser()
+    for data in stream:
+        want = messages.parse_state_cdr(data)
+        got = parser.parse(data)
+        assert (got.run_id, got.t, got.name_count) == (want.run_id, want.t, want.name_count)
+        assert np.array_equal(got.local_incidence, want.local_incidence)
+        assert np.array_equal(got.local_incidence, deserialize_message(data, JointState).effort)
+    assert parser.reused >= 4  # the encoder's run, at least, took the remembered layout
+    resized = parser.parse(stream[8])
+    with pytest.raises(messages.MalformedMessageError, match="one per station"):
+        messages.raw_state_incidence(resized)
+    with pytest.raises(messages.MalformedMessageError):
+        parser.parse(stream[-2][: len(stream[-2]) - 8])  # truncated: not mistaken for the layout

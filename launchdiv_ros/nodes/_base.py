@@ -27,6 +27,12 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor  #
 from rclpy.node import Node  # noqa: E402
 
 SAMPLE_VEHICLE = "sample_vehicle.yaml"
+# A subscriber of a 10 kHz stream that wakes once per message pays the executor's wait-set round
+# trip (and FastDDS's per-wake-up signalling) on every sample: ~80 µs of CPU a message, measured.
+# Draining, then sleeping this long before handing back to the executor, lets ~50 samples queue
+# per wake-up (~21 µs a message). The QoS depth (topics.STATE_DEPTH) holds far more than one
+# batch, so nothing is dropped; other callbacks wait at most this long.
+BATCH_WAIT_S = 0.005
 
 
 def sample_vehicle_path() -> str:

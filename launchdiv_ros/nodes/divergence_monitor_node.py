@@ -39,7 +39,7 @@ from launchdiv_ros.core.divergence import (
 )
 from launchdiv_ros.core.errors import InputError
 from launchdiv_ros.core.response import step_count
-from launchdiv_ros.nodes._base import DOUBLE, descriptor, run_node
+from launchdiv_ros.nodes._base import BATCH_WAIT_S, DOUBLE, descriptor, run_node
 
 NODE_NAME = "divergence_monitor_node"
 # Samples of a run whose run info has not arrived yet are held (the two topics have no joint
@@ -112,7 +112,8 @@ class DivergenceMonitorNode(Node):
             DiagnosticStatus, topics.RUN_INFO, self._on_run_info,
             topics.qos_profile(topics.RUN_INFO),
         )
-        # raw: the monitor parses only stamp, frame_id and effort (messages.parse_state_cdr).
+        # raw: the monitor parses only stamp, frame_id and effort (messages.StateParser).
+        self._parse_state = messages.StateParser().parse  # the run's layout, remembered
         self._state_subscription = self.create_subscription(
             JointState, topics.STATE, self._on_state, topics.qos_profile(topics.STATE), raw=True
         )
@@ -168,22 +169,28 @@ class DivergenceMonitorNode(Node):
     def _on_state(self, data: bytes) -> None:
         # One executor round trip per message caps rclpy near a few thousand messages/s; drain
         # what is already queued in the same callback (the 10 kHz stream needs it).
-        self._take_state(data)
+        take_state = self._take_state
+        take_state(data)
         subscription = self._state_subscription
-        for _ in range(DRAIN_LIMIT):
-            try:
-                with subscription.handle:
-                    taken = subscription.handle.take_message(subscription.msg_type, True)
-            except RuntimeError:
-                return  # the context is shutting down (SIGINT while draining a backlog)
-            if taken is None:
-                return
-            self._take_state(taken[0])
+        handle, msg_type = subscription.handle, subscription.msg_type
+        try:
+            with handle:
+                take = handle.take_message
+                for _ in range(DRAIN_LIMIT):
+                    taken = take(msg_type, True)
+                    if taken is None:
+                        break
+                    take_state(taken[0])
+                else:
+                    return  # a backlog: back to the executor at once, more is queued
+        except RuntimeError:
+            return  # the context is shutting down (SIGINT while draining a backlog)
+        time.sleep(BATCH_WAIT_S)  # let the next batch queue up (see _base.BATCH_WAIT_S)
 
     def _take_state(self, data: bytes) -> None:
         self.received += 1
         try:
-            state = messages.parse_state_cdr(data)
+            state = self._parse_state(data)
         except InputError as err:
             self._skip(topics.STATE, err)
             return

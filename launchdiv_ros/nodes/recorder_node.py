@@ -48,7 +48,13 @@ from rclpy.signals import SignalHandlerOptions  # noqa: E402
 from launchdiv_ros.bag import BagWriter, QosProfile  # noqa: E402
 from launchdiv_ros.bag.msgdefs import split_type  # noqa: E402
 from launchdiv_ros.core.errors import BagError, InputError  # noqa: E402
-from launchdiv_ros.nodes._base import DOUBLE, INTEGER, STRING, descriptor  # noqa: E402
+from launchdiv_ros.nodes._base import (  # noqa: E402
+    BATCH_WAIT_S,
+    DOUBLE,
+    INTEGER,
+    STRING,
+    descriptor,
+)
 
 NODE_NAME = "recorder"
 # A callback drains what is queued, up to this many messages, so the executor's per-callback
@@ -211,17 +217,23 @@ class RecorderNode(Node):
         holder: dict[str, Any] = {}
 
         def on_message(data: bytes, info: Any) -> None:
-            self._record(topic, data, info)
+            record = self._record
+            record(topic, data, info)
             subscription = holder["subscription"]
-            for _ in range(DRAIN_LIMIT):
-                try:
-                    with subscription.handle:
-                        taken = subscription.handle.take_message(subscription.msg_type, True)
-                except RuntimeError:
-                    return  # the context is shutting down
-                if taken is None:
-                    break
-                self._record(topic, taken[0], taken[1])
+            handle, msg_type = subscription.handle, subscription.msg_type
+            try:
+                with handle:
+                    take = handle.take_message
+                    for _ in range(DRAIN_LIMIT):
+                        taken = take(msg_type, True)
+                        if taken is None:
+                            break
+                        record(topic, taken[0], taken[1])
+                    else:
+                        return  # a backlog: back to the executor at once, more is queued
+            except RuntimeError:
+                return  # the context is shutting down
+            time.sleep(BATCH_WAIT_S)  # let the next batch queue up (see _base.BATCH_WAIT_S)
 
         holder["subscription"] = self.create_subscription(
             msg_class, topic, on_message, qos, raw=True

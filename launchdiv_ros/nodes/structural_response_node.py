@@ -63,6 +63,11 @@ MAX_STEPS = 10_000_000
 ACK_WINDOW = topics.STATE_DEPTH // 4
 ACK_TIMEOUT_S = 10.0
 ALPHA_VERDICT_TIMEOUT_S = 5.0  # longest wait for the monitor's verdict on an α-study run, s
+# A paced stream sleeps only once it is this far ahead of its wall-clock schedule, then publishes
+# the samples that are due in a burst: one sleep (and one DDS wake-up of each reader) per ~20
+# samples at 10 kHz instead of one per sample, which halves the publisher's and the readers' CPU.
+# A sample leaves at most this early, s.
+PACE_AHEAD_S = 0.002
 
 
 @dataclass(frozen=True)
@@ -394,22 +399,28 @@ class StructuralResponseNode(Node):
         rate = plan.real_time_factor
         start = time.monotonic()
         names = self._names
-        publish = self.state_publisher.publish
         sample = stepper.current()
         # Serialized once per run, then only stamp and arrays are written per sample.
         encoder = messages.StateEncoder(run_id, names)
-        for i in range(steps + 1):
-            if i:
-                sample = stepper.step()
-            if rate > 0.0:
-                delay = start + sample.t / rate - time.monotonic()
-                if delay > 0.0:
-                    time.sleep(delay)
-            elif i and i % ACK_WINDOW == 0:
-                self.state_publisher.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S))
-            if self._stop.is_set():
-                return
-            publish(encoder.encode(sample.t, sample.y, sample.ydot, sample.alpha))
+        encode, step, stopped = encoder.encode, stepper.step, self._stop.is_set
+        monotonic, sleep = time.monotonic, time.sleep
+        publisher = self.state_publisher
+        # The bytes go straight to the rclpy handle (Publisher.publish would re-check the type of
+        # every sample); holding the handle keeps it alive for the run, close() stops the loop.
+        with publisher.handle:
+            publish = publisher.handle.publish_raw
+            for i in range(steps + 1):
+                if i:
+                    sample = step()
+                if rate > 0.0:
+                    delay = start + sample.t / rate - monotonic()
+                    if delay > PACE_AHEAD_S:
+                        sleep(delay)
+                elif i and i % ACK_WINDOW == 0:
+                    publisher.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S))
+                if stopped():
+                    return
+                publish(encode(sample.t, sample.y, sample.ydot, sample.alpha))
         if not np.all(np.isfinite(sample.alpha)):
             self.get_logger().warning(f"{run_id}: the response is not finite at the end")
 
