@@ -1,9 +1,7 @@
 """Benchmark: a 100-point λ sweep with the loads and the modes already computed.
 
-Target (issue 5): under 0.5 s for the whole sweep. Uses the sample vehicle's panel loads and TMM
-modes when those factories are importable, else a synthetic basis of the sample's own lumped
-structure (cubic Hermite beam elements) with slender-body stand-in loads. Also prints, from the
-same run, the measured order of the held-load error and what it does to λ_div at Δt = 1 ms.
+Target (issue 5): under 0.5 s for the whole sweep, on the sample vehicle's panel loads and TMM
+modes (computed once, before the clock starts). Also prints, from the same run, the measured order of the held-load error and what it does to λ_div at Δt = 1 ms.
 
     .venv/bin/python bench/bench_response.py
 """
@@ -14,16 +12,13 @@ import math
 import sys
 import time
 from pathlib import Path
-from types import SimpleNamespace
 
 import numpy as np
-import scipy.linalg
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from launchdiv_ros.core.divergence import divergence_sweep  # noqa: E402
-from launchdiv_ros.core.loads import StationLoads  # noqa: E402
 from launchdiv_ros.core.response import simulate_gust  # noqa: E402
 from launchdiv_ros.core.stability import stability_boundary  # noqa: E402
 from launchdiv_ros.core.vehicle import load_vehicle  # noqa: E402
@@ -31,50 +26,14 @@ from launchdiv_ros.core.vehicle import load_vehicle  # noqa: E402
 TARGET_S = 0.5
 
 
-def synthetic_inputs(vehicle):
-    """Hermite-element modes of the vehicle's lumped structure and stand-in station loads."""
-    s = vehicle.structure
-    n = s.x.size
-    stiffness = np.zeros((2 * n, 2 * n))
-    for j in range(n - 1):
-        h = s.x[j + 1] - s.x[j]
-        k = s.flexural_rigidity[j] / h**3
-        stiffness[2 * j : 2 * j + 4, 2 * j : 2 * j + 4] += k * np.array(
-            [[12, 6 * h, -12, 6 * h], [6 * h, 4 * h * h, -6 * h, 2 * h * h],
-             [-12, -6 * h, 12, -6 * h], [6 * h, 2 * h * h, -6 * h, 4 * h * h]]
-        )
-    mass = np.diag(np.column_stack((s.mass, s.rotary_inertia)).reshape(-1))
-    omega2, vectors = scipy.linalg.eigh(stiffness, mass)
-    x_cg = np.sum(s.mass * s.x) / s.mass.sum()
-    inertia = np.sum(s.mass * (s.x - x_cg) ** 2) + s.rotary_inertia.sum()
-    count = vehicle.analysis.modes
-    deflection = np.vstack((np.ones(n) / math.sqrt(s.mass.sum()),
-                            -(s.x - x_cg) / math.sqrt(inertia), vectors[0::2, 2:].T))[:count]
-    slope = np.vstack((np.zeros(n), -np.ones(n) / math.sqrt(inertia),
-                       vectors[1::2, 2:].T))[:count]
-    frequencies = np.concatenate(([0.0, 0.0], np.sqrt(np.clip(omega2[2:], 0, None))))[:count]
-    basis = SimpleNamespace(stations_x=s.x, frequencies=frequencies, deflection=deflection,
-                            slope=slope)
-    cn = np.zeros(n)
-    cn[0], cn[1], cn[-1] = 1.2, 0.8, 8.0
-    d = vehicle.reference.diameter
-    loads = StationLoads(stations_x=s.x, cn_alpha=cn, cm_alpha=np.zeros(n),
-                         reference_area=math.pi * d * d / 4, reference_length=d)
-    return basis, loads
-
-
 def main() -> int:
     vehicle = load_vehicle(str(ROOT / "config" / "sample_vehicle.yaml"))
-    try:
-        from launchdiv_ros.core.pipeline import prepare
+    from launchdiv_ros.core.pipeline import prepare
 
-        start = time.perf_counter()
-        prepared = prepare(vehicle)
-        basis, loads = prepared.basis, prepared.loads
-        source = f"sample vehicle, panel loads + TMM modes ({time.perf_counter() - start:.2f} s)"
-    except ImportError as err:
-        basis, loads = synthetic_inputs(vehicle)
-        source = f"SYNTHETIC basis of the sample structure + stand-in loads ({err})"
+    start = time.perf_counter()
+    prepared = prepare(vehicle)
+    basis, loads = prepared.basis, prepared.loads
+    source = f"sample vehicle, panel loads + TMM modes ({time.perf_counter() - start:.2f} s)"
     a = vehicle.analysis
     alpha0 = math.radians(vehicle.flight.alpha_deg)
     print(f"inputs: {source}")

@@ -352,13 +352,10 @@ def test_sample_default_sweep_brackets_lambda_div(sample):
 def test_tmm_basis_and_hermite_basis_give_the_same_sweep():
     """The issue 3 TMM basis of the sample structure against this file's Hermite-element basis:
     the sweep is basis-independent (mode signs do not matter) to round-off."""
-    try:
-        from launchdiv_ros.core.modal import modal_basis
-    except ImportError as err:
-        pytest.skip(f"WAITS ON launchdiv_ros.core.modal.modal_basis (issue 3): {err}")
     from aeroelastic_cases import stand_in_prepared
 
     from launchdiv_ros.cli.common import SAMPLE_VEHICLE, load_config
+    from launchdiv_ros.core.modal import modal_basis
     from launchdiv_ros.core.pipeline import Prepared
 
     vehicle = load_config(str(SAMPLE_VEHICLE))

@@ -110,14 +110,11 @@ def run(args: argparse.Namespace) -> int:
         target = Path(args.plot)
         written.append(plot_sectional_loads(loads, target, title=f"{vehicle.name}: sectional "
                                             f"load slopes, M = {mach:g}"))
-        try:
-            from launchdiv_ros.plots.mesh import plot_mesh
-        except ImportError:  # the mesh plot lives with the mesh (issue 4, deliverable 1)
-            plot_mesh = None
-        if plot_mesh is not None:
-            cp_path = target.with_name(f"{target.stem}_cp{target.suffix or '.png'}")
-            written.append(Path(plot_mesh(mesh, flow.cp, cp_path,
-                                          value_label=f"C_p (M = {mach:g}, α = {alpha_deg:g}°)")))
+        from launchdiv_ros.plots.mesh import plot_mesh
+
+        cp_path = target.with_name(f"{target.stem}_cp{target.suffix or '.png'}")
+        written.append(Path(plot_mesh(mesh, flow.cp, cp_path,
+                                      value_label=f"C_p (M = {mach:g}, α = {alpha_deg:g}°)")))
     if args.json:
         print_json(document)
         return 0
