@@ -101,7 +101,7 @@ def plot_mesh(mesh: PanelMesh, values: ArrayLike | None = None, path: str | Path
     view.set_zlim(centre[2] - span / 2, centre[2] + span / 2)
     view.set_box_aspect((4.0, 1.0, 1.0), zoom=1.25)
     view.view_init(elev=22.0, azim=-60.0)
-    view.set_xlabel("x [m]")
+    view.set_xlabel("x [m]", labelpad=14)  # clear of the tick labels
     view.set_ylabel("y [m]")
     view.set_zlabel("z [m]")
     fins = int(np.count_nonzero(np.unique(mesh.component) >= FIN))
