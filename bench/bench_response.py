@@ -1,7 +1,8 @@
 """Benchmark: a 100-point λ sweep with the loads and the modes already computed.
 
 Target (issue 5): under 0.5 s for the whole sweep, on the sample vehicle's panel loads and TMM
-modes (computed once, before the clock starts). Also prints, from the same run, the measured order of the held-load error and what it does to λ_div at Δt = 1 ms.
+modes (computed once, before the clock starts). Also prints, from the same run, the measured
+order of the held-load error and what it does to λ_div at Δt = 1 ms.
 
     .venv/bin/python bench/bench_response.py
 """

@@ -55,3 +55,17 @@ def test_ruff_is_clean() -> None:
     result = subprocess.run([ruff, "check", "--no-cache", "."], cwd=ROOT, capture_output=True,
                             text=True, timeout=120)
     assert result.returncode == 0, result.stdout + result.stderr
+
+
+def test_package_xml_declares_every_ros_package_the_code_imports() -> None:
+    import xml.etree.ElementTree as ET
+
+    declared = {e.text for e in ET.parse(ROOT / "package.xml").getroot().iter("exec_depend")}
+    share = Path(sys.prefix) / "share"
+    sources = [*sorted((ROOT / "launchdiv_ros").rglob("*.py")),
+               *sorted((ROOT / "launch").glob("*.py"))]
+    imported = {name.split(".")[0] for path in sources for name in _imports(path)}
+    ros = {name for name in imported if (share / name / "package.xml").is_file()}
+    ros |= {name for name in imported if name in ("launch", "launch_ros")}
+    assert {"rclpy", "std_msgs", "sensor_msgs", "diagnostic_msgs"} <= ros
+    assert ros - declared == set(), f"add <exec_depend> for {sorted(ros - declared)}"

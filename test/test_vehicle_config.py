@@ -163,6 +163,7 @@ MALFORMED = [
     ("alpha-too-large", _set("flight.alpha_deg", 25.0), "flight.alpha_deg", "≤ 20"),
     ("reference-lambda", _set("flight.reference_lambda", 0.0), "flight.reference_lambda", "> 0"),
     ("time-step", _set("analysis.time_step", 0.0), "analysis.time_step", "> 0"),
+    ("too-many-steps", _set("analysis.time_step", 1e-12), "analysis.time_step", "at most 1e+06"),
     ("compare-after-end", _set("analysis.compare_time", 0.05), "analysis.compare_time",
      "≤ end_time"),
     ("modes-too-many", _set("analysis.modes", 40), "analysis.modes", "degrees of freedom"),

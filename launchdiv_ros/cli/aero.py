@@ -12,6 +12,7 @@ from launchdiv_ros.cli.common import (
     add_json_flag,
     load_config,
     output_file,
+    output_png,
     print_json,
 )
 from launchdiv_ros.core.errors import InputError
@@ -38,7 +39,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--panels-json", metavar="FILE", default=None, type=output_file,
                    help="write every panel (centroid, normal, area, Cp, velocity in units of U) "
                         "at the requested incidence to FILE")
-    p.add_argument("--plot", metavar="FILE.png", default=None, type=output_file,
+    p.add_argument("--plot", metavar="FILE.png", default=None, type=output_png,
                    help="write the sectional loads (paper Fig. 4) to FILE.png and the mesh "
                         "coloured by Cp (Fig. 3) to FILE_cp.png")
     p.set_defaults(handler=run)

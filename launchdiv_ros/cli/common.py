@@ -10,6 +10,7 @@ import warnings
 from pathlib import Path
 from typing import Any
 
+from launchdiv_ros.core.errors import InputError
 from launchdiv_ros.core.vehicle import Vehicle, load_vehicle
 
 SAMPLE_VEHICLE = Path(__file__).resolve().parent.parent / "data" / "sample_vehicle.yaml"
@@ -35,9 +36,17 @@ def load_config(path: str | None) -> Vehicle:
 
 
 def print_json(document: Any) -> None:
-    """Print one JSON document on stdout (NaN/inf refused: they are not JSON)."""
-    json.dump(document, sys.stdout, indent=2, allow_nan=False)
-    sys.stdout.write("\n")
+    """Print one JSON document on stdout, whole or not at all.
+
+    NaN and inf are not JSON: a result holding one (an overflowing response, say) is refused as
+    an InputError before anything is printed.
+    """
+    try:
+        text = json.dumps(document, indent=2, allow_nan=False)
+    except ValueError:
+        raise InputError("the result holds a non-finite number (NaN or inf): the inputs drive "
+                         "the response out of floating-point range; reduce λ or end_time") from None
+    sys.stdout.write(text + "\n")
 
 
 def add_json_flag(parser: argparse.ArgumentParser) -> None:
@@ -47,7 +56,18 @@ def add_json_flag(parser: argparse.ArgumentParser) -> None:
 def output_file(value: str) -> Path:
     """argparse type of an output file: its folder must exist and be writable, checked before
     any work so that a bad path never leaves a half-done job."""
+    return _output_file(value, suffix=None)
+
+
+def output_png(value: str) -> Path:
+    """argparse type of a PNG figure to write: ``output_file`` ending in ``.png``."""
+    return _output_file(value, suffix=".png")
+
+
+def _output_file(value: str, suffix: str | None) -> Path:
     path = Path(value)
+    if suffix is not None and path.suffix.lower() != suffix:
+        raise argparse.ArgumentTypeError(f"{value!r}: must end in {suffix}")
     folder = path.parent if str(path.parent) else Path(".")
     if path.is_dir():
         raise argparse.ArgumentTypeError(f"{value!r}: is a directory, not a file")

@@ -14,7 +14,7 @@ from launchdiv_ros.cli.common import (
     add_config_argument,
     add_json_flag,
     load_config,
-    output_file,
+    output_png,
     print_json,
 )
 from launchdiv_ros.core.errors import InputError
@@ -34,7 +34,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="modes to compute, the two rigid ones included (default: "
                         "analysis.modes of the config; 'all' = every degree of freedom)")
     add_json_flag(p)
-    p.add_argument("--plot", metavar="FILE.png", default=None, type=output_file,
+    p.add_argument("--plot", metavar="FILE.png", default=None, type=output_png,
                    help="draw the mode shapes along the vehicle (one panel per mode) to a PNG")
     p.add_argument("--check", action="store_true",
                    help="also solve the lumped FE model (scipy eigh) and print the largest "

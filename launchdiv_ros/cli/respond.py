@@ -14,7 +14,7 @@ from launchdiv_ros.cli.common import (
     add_json_flag,
     gust_alpha_deg,
     load_config,
-    output_file,
+    output_png,
     print_json,
 )
 from launchdiv_ros.core.errors import InputError
@@ -44,7 +44,7 @@ def add_common_options(parser: argparse.ArgumentParser) -> None:
                         help="held: the paper's loads held over each step (default); "
                              "exact: matrix exponential of the coupled linear system")
     add_json_flag(parser)
-    parser.add_argument("--plot", metavar="FILE.png", default=None, type=output_file,
+    parser.add_argument("--plot", metavar="FILE.png", default=None, type=output_png,
                         help="write a PNG plot")
 
 

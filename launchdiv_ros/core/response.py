@@ -347,9 +347,14 @@ def simulate_gust(
     q_history = np.empty((steps + 1, modes))
     qdot_history = np.empty((steps + 1, modes))
     q_history[0], qdot_history[0] = stepper.q, stepper.qdot
-    for i in range(1, steps + 1):
-        stepper.advance()
-        q_history[i], qdot_history[i] = stepper.q, stepper.qdot
+    # An overflow is reported once, below, as the user's λ; numpy's own warnings would repeat it.
+    with np.errstate(over="ignore", invalid="ignore"):
+        for i in range(1, steps + 1):
+            stepper.advance()
+            q_history[i], qdot_history[i] = stepper.q, stepper.qdot
+    if not (np.all(np.isfinite(q_history)) and np.all(np.isfinite(qdot_history))):
+        raise InputError(f"lambda_N = {lambda_N:g}: the response overflows floating point "
+                         f"within end_time = {end_time:g} s (λ far beyond any boundary)")
     deflection = np.asarray(basis.deflection, dtype=float)
     slope = q_history @ np.asarray(basis.slope, dtype=float)
     return GustResponse(

@@ -29,6 +29,8 @@ FloatArray = NDArray[np.float64]
 ALPHA_WARN_DEG = 10.0
 #: |α| above this is refused.
 ALPHA_MAX_DEG = 20.0
+#: At most this many time steps a response: each keeps its whole (steps × stations) history.
+MAX_TIME_STEPS = 1_000_000
 
 
 class ConfigWarning(UserWarning):
@@ -415,6 +417,10 @@ class Analysis:
         if step > end:
             raise ConfigError("analysis.time_step", self.time_step,
                               f"must be ≤ end_time ({end:g} s)")
+        if end / step > MAX_TIME_STEPS:
+            raise ConfigError("analysis.time_step", self.time_step,
+                              f"gives {end / step:.3g} steps to end_time = {end:g} s; at most "
+                              f"{MAX_TIME_STEPS:.0e} (the history is held in memory)")
         if compare > end:
             raise ConfigError("analysis.compare_time", self.compare_time,
                               f"must be ≤ end_time ({end:g} s)")
