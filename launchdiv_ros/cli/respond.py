@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 
 from launchdiv_ros.cli.common import (
     add_config_argument,
@@ -20,6 +21,8 @@ from launchdiv_ros.cli.common import (
 from launchdiv_ros.core.errors import InputError
 from launchdiv_ros.core.response import METHODS
 
+#: Longer held-load responses than this gain visible spurious energy (docs/method.md §1).
+HELD_LOADS_WINDOW_S = 0.1
 
 def parse_number(option: str, text: str, *, positive: bool = False) -> float:
     """A finite float from a command-line option, or InputError naming the option."""
@@ -69,6 +72,10 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"--lambda = {args.lambda_N}: must be >= 0 N")
     alpha = args.alpha_deg  # checked by its argparse type (the vehicle file's α rule)
     vehicle = load_config(args.config)
+    if args.method == "held" and vehicle.analysis.end_time > HELD_LOADS_WINDOW_S:
+        print(f"launchdiv: warning: analysis.end_time = {vehicle.analysis.end_time:g} s with "
+              "held loads: they gain spurious energy over long runs (docs/method.md §1); use "
+              "--method exact", file=sys.stderr)
     response = run_response(vehicle, lambda_N, alpha, args.resolution, method=args.method)
     if args.plot:
         from launchdiv_ros.plots.response import plot_response
