@@ -24,6 +24,7 @@ from launchdiv_ros.core.response import METHODS
 #: Longer held-load responses than this gain visible spurious energy (docs/method.md §1).
 HELD_LOADS_WINDOW_S = 0.1
 
+
 def parse_number(option: str, text: str, *, positive: bool = False) -> float:
     """A finite float from a command-line option, or InputError naming the option."""
     try:
