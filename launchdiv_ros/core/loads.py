@@ -18,7 +18,8 @@ from numpy.typing import NDArray
 FloatArray = NDArray[np.float64]
 
 
-def _frozen(values: object) -> FloatArray:
+def frozen_array(values: object) -> FloatArray:
+    """A read-only float64 copy of ``values``: the core's results are immutable."""
     array = np.array(values, dtype=float)
     array.setflags(write=False)
     return array
@@ -47,11 +48,11 @@ class StationLoads:
     reference_area: float
     reference_length: float
     mach: float = 0.0
-    segment_edges: FloatArray = field(default_factory=lambda: _frozen([]))
+    segment_edges: FloatArray = field(default_factory=lambda: frozen_array([]))
 
     def __post_init__(self) -> None:
         for name in ("stations_x", "cn_alpha", "cm_alpha", "segment_edges"):
-            object.__setattr__(self, name, _frozen(getattr(self, name)))
+            object.__setattr__(self, name, frozen_array(getattr(self, name)))
         n = self.stations_x.size
         if self.cn_alpha.shape != (n,) or self.cm_alpha.shape != (n,):
             raise ValueError("cn_alpha and cm_alpha need one value per station")

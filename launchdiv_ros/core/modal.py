@@ -29,6 +29,7 @@ from numpy.typing import NDArray
 
 from launchdiv_ros.core import fe_beam, tmm
 from launchdiv_ros.core.errors import InputError
+from launchdiv_ros.core.loads import frozen_array
 from launchdiv_ros.core.tmm import StructureLike
 
 FloatArray = NDArray[np.float64]
@@ -41,12 +42,6 @@ NORMALISATION = ("unit generalised mass: sum_j (m_j*y_jk^2 + J_j*psi_jk^2) = 1 "
 #: top of eigh's own absolute error ~ eps·ω²_max (which dominates the lowest modes of long models).
 CHECK_FREQUENCY_RTOL = 1e-8
 CHECK_SHAPE_RTOL = 1e-6
-
-
-def _frozen(values: FloatArray) -> FloatArray:
-    array = np.array(values, dtype=float)
-    array.setflags(write=False)
-    return array
 
 
 @dataclass(frozen=True, eq=False)
@@ -74,12 +69,12 @@ class ModalBasis:
     method: str = "tmm"
 
     def __post_init__(self) -> None:
-        x = _frozen(self.stations_x)
-        w = _frozen(self.frequencies)
+        x = frozen_array(self.stations_x)
+        w = frozen_array(self.frequencies)
         object.__setattr__(self, "stations_x", x)
         object.__setattr__(self, "frequencies", w)
         for name in ("deflection", "slope", "moment", "shear"):
-            values = _frozen(getattr(self, name))
+            values = frozen_array(getattr(self, name))
             if values.shape != (w.size, x.size):
                 raise ValueError(f"{name} has shape {values.shape}, expected {(w.size, x.size)}")
             object.__setattr__(self, name, values)

@@ -27,7 +27,7 @@ import scipy.linalg
 from numpy.typing import NDArray
 
 from launchdiv_ros.core.errors import InputError
-from launchdiv_ros.core.loads import StationLoads
+from launchdiv_ros.core.loads import StationLoads, frozen_array
 
 FloatArray = NDArray[np.float64]
 Method = Literal["held", "exact"]
@@ -36,12 +36,6 @@ METHODS: tuple[str, ...] = ("held", "exact")
 # A station list shared by the modal basis and the load slopes must agree to this (m, relative
 # to the vehicle length): both come from the same structure, so only round-off may differ.
 _STATION_RTOL = 1e-9
-
-
-def _frozen(values: Any) -> FloatArray:
-    array = np.array(values, dtype=float)
-    array.setflags(write=False)
-    return array
 
 
 def _finite(
@@ -116,10 +110,10 @@ def modal_operators(basis: Any, loads: StationLoads) -> ModalOperators:
         - loads.reference_length * slope * loads.cm_alpha[None, :]
     )
     return ModalOperators(
-        frequencies=_frozen(basis.frequencies),
-        load_shape=_frozen(load_shape),
-        stiffness=_frozen(load_shape @ slope.T),
-        gust=_frozen(load_shape.sum(axis=1)),
+        frequencies=frozen_array(basis.frequencies),
+        load_shape=frozen_array(load_shape),
+        stiffness=frozen_array(load_shape @ slope.T),
+        gust=frozen_array(load_shape.sum(axis=1)),
     )
 
 
@@ -358,14 +352,14 @@ def simulate_gust(
     deflection = np.asarray(basis.deflection, dtype=float)
     slope = q_history @ np.asarray(basis.slope, dtype=float)
     return GustResponse(
-        time=_frozen(np.arange(steps + 1) * stepper.time_step),
-        stations_x=_frozen(basis.stations_x),
-        deflection=_frozen(q_history @ deflection),
-        velocity=_frozen(qdot_history @ deflection),
-        slope=_frozen(slope),
-        local_incidence=_frozen(stepper.alpha0_rad - slope),
-        modal_q=_frozen(q_history),
-        modal_qdot=_frozen(qdot_history),
+        time=frozen_array(np.arange(steps + 1) * stepper.time_step),
+        stations_x=frozen_array(basis.stations_x),
+        deflection=frozen_array(q_history @ deflection),
+        velocity=frozen_array(qdot_history @ deflection),
+        slope=frozen_array(slope),
+        local_incidence=frozen_array(stepper.alpha0_rad - slope),
+        modal_q=frozen_array(q_history),
+        modal_qdot=frozen_array(qdot_history),
         lambda_N=stepper.lambda_N,
         alpha0_rad=stepper.alpha0_rad,
         method=method,
