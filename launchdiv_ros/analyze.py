@@ -66,7 +66,8 @@ class RunCheck:
     def to_dict(self) -> dict[str, Any]:
         """A JSON-ready mapping (NaN becomes None)."""
         data = asdict(self)
-        data["recomputed"] = asdict(self.recomputed) if self.recomputed is not None else None
+        data["recomputed"] = (self.recomputed.document() if self.recomputed is not None
+                              else None)
         return _finite(data)
 
 

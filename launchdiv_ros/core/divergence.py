@@ -62,6 +62,18 @@ class SlopeCriterion:
         """"stable" or "unstable"."""
         return "stable" if self.stable else "unstable"
 
+    def document(self) -> dict[str, float | str]:
+        """The JSON form used by every launchdiv document: keys carry their unit."""
+        return {
+            "compare_time_s": self.compare_time,
+            "phi_nose_rad": self.phi_nose,
+            "phi_tail_rad": self.phi_tail,
+            "phi_average_rad": self.phi_average,
+            "phi_initial_rad": self.phi_initial,
+            "delta_phi_rad": self.delta_phi,
+            "state": self.state,
+        }
+
 
 def _check_alpha0(alpha0_rad: float) -> float:
     alpha0 = float(alpha0_rad)
@@ -108,6 +120,8 @@ def slope_criterion(
     """The paper's criterion from a history: time (T,) s, local incidence (T, N) rad.
 
     φ_nose, φ_tail are linearly interpolated at compare_time (s) when it falls between samples.
+    Stable when sign(α0)·Δφ < 0: the paper's Δφ < 0 for a positive (nose-up) gust; the
+    response is linear in α0, so a negative gust mirrors it and flips the sign of Δφ.
     Raises InputError when compare_time is outside the history or α0 = 0.
     """
     alpha0 = _check_alpha0(alpha0_rad)

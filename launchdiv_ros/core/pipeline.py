@@ -166,15 +166,8 @@ def divergence_document(report: DivergenceReport) -> dict[str, Any]:
         "alpha_deg": report.alpha_deg,
         "compare_time_s": report.compare_time,
         "runs": [
-            {
-                "lambda_N": run.lambda_N,
-                "phi_nose_rad": run.criterion.phi_nose,
-                "phi_tail_rad": run.criterion.phi_tail,
-                "phi_average_rad": run.criterion.phi_average,
-                "phi_initial_rad": run.criterion.phi_initial,
-                "delta_phi_rad": run.criterion.delta_phi,
-                "state": run.criterion.state,
-            }
+            {"lambda_N": run.lambda_N,
+             **{k: v for k, v in run.criterion.document().items() if k != "compare_time_s"}}
             for run in sweep.runs
         ],
         "lambda_div_N": _finite_or_none(sweep.lambda_div),

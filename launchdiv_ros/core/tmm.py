@@ -127,7 +127,8 @@ def transfer_matrix(structure: StructureLike, omega: float) -> FloatArray:
 
 
 def frequency_determinant(structure: StructureLike, omega: float) -> float:
-    """Free-free frequency determinant Δ(ω) = U₃₁U₄₂ − U₃₂U₄₁ in SI units (N²·m).
+    """Free-free frequency determinant Δ(ω) = U₃₁U₄₂ − U₃₂U₄₁ in SI units (N²): U₃₁ (N, y→M)
+    times U₄₂ (N, ψ→V), less U₃₂ (N·m, ψ→M) times U₄₁ (N/m, y→V); ω in rad/s.
 
     Zero at every natural frequency (and doubly at ω = 0). Unscaled, so it overflows for long
     models at high ω: :meth:`TransferModel.scaled_determinant` has the same sign and roots.
