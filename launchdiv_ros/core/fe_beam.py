@@ -61,7 +61,8 @@ class FEModes:
 
 
 def fe_modes(structure: StructureLike) -> FEModes:
-    """Solve K φ = ω² M φ with ``scipy.linalg.eigh``.
+    """Solve K φ = ω² M φ with ``scipy.linalg.eigh``: ω² in rad²/s², K in N/m (N, N·m blocks),
+    M = diag(m_j kg, J_j kg·m²), DOFs (y_j m up, ψ_j rad) at each station.
 
     Slopes of stations with J = 0 carry no inertia; they are condensed out statically (exact
     here, since those DOFs have no mass) so that the reduced mass matrix is positive definite,

@@ -269,7 +269,13 @@ def stability_boundary(
     scan_points: int = 2000,
     rtol: float = 1e-10,
 ) -> StabilityBoundary:
-    """The exact stability boundary for a modal basis and station load slopes (λ_max in N)."""
+    """The exact stability boundary for a modal basis and station load slopes.
+
+    The smallest λ in (0, λ_max] (N) at which q̈ + (Ω² + λA) q = 0, rigid translation dropped,
+    has an eigenvalue with a positive real part: ``kind`` "divergence" when a real eigenvalue of
+    Ω² + λA crosses zero, "flutter" when two coalesce into a complex pair; ``lambda_N`` None
+    (with ``reason``) when none is found up to λ_max. ``rtol``: relative tolerance on λ.
+    """
     return boundary_of_operators(
         modal_operators(basis, loads), lambda_max, scan_points=scan_points, rtol=rtol
     )

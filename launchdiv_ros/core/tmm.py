@@ -723,6 +723,8 @@ def elastic_modes(structure: StructureLike, count: int,
     Frequencies are the roots of the scaled Δ(ω) (safeguarded Newton, to a few ulps), isolated by
     the exact eigenvalue count; the list is checked against that count, and a shortfall or a
     mode whose free-end residual is not round-off raises :class:`RootCountError`.
+    Units: ω in rad/s; shapes y (m) and ψ (rad) per unit modal coordinate before normalisation,
+    x aft from the nose tip, y up, ψ = ∂y/∂x (a nose-up rotation gives ψ < 0).
     """
     model = model or TransferModel(structure)
     elastic_max = model.degrees_of_freedom - 2

@@ -103,6 +103,9 @@ def station_loads(vehicle: Any, mach: float | None = None, resolution: str = "de
                   progress: Callable[[int, int], None] | None = None) -> StationLoads:
     """Per-station aerodynamic load slopes of ``vehicle`` from the panel method.
 
+    Returns C_Nα,j (per rad, on λ = q∞·A_ref; normal force +z, up) and C_mα,j (per rad, on
+    λ·d_ref, about x_j, nose-up +) over the segments between station midpoints (physics.md §3).
+
     ``mach``: free-stream Mach number (default ``vehicle.flight.mach``; M ≥ 1 raises
     UnsupportedError); ``resolution``: ``coarse`` | ``default`` | ``fine``. Cached: repeated
     calls with the same geometry, resolution and Mach do not solve again. ``progress(done,
