@@ -104,7 +104,8 @@ def synthetic_inputs(stations: int) -> tuple[StationLoads, messages.DecodedBasis
     return loads, basis
 
 
-def bench_stream(seconds: float, rate: float = 1.0, record: bool = True) -> None:
+def bench_stream(seconds: float, rate: float = 1.0, record: bool = True,
+                 compression: str = "zstd") -> None:
     rh.isolate_this_process()
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
@@ -136,7 +137,8 @@ def bench_stream(seconds: float, rate: float = 1.0, record: bool = True) -> None
     executor.add_node(node)
     procs = {"monitor": rh.node_process("divergence_monitor_node", {"stale_timeout": 5.0})}
     if record:
-        procs["recorder"] = rh.node_process("recorder_node", {"out_dir": str(out)})
+        procs["recorder"] = rh.node_process("recorder_node", {"out_dir": str(out),
+                                                              "compression": compression})
     time.sleep(2.0)  # the recorder and monitor come up before the stream starts
     procs["response"] = rh.node_process("structural_response_node", {
         "lambda_values": [100.0], "alpha_deg": 1.0, "time_step": 1.0 / RATE_HZ,
@@ -163,7 +165,8 @@ def bench_stream(seconds: float, rate: float = 1.0, record: bool = True) -> None
     bag_counts = _bag_counts(out)
     print(f"stream: {STATIONS} stations, Δt = {1 / RATE_HZ:g} s at real-time factor {rate:g} "
           f"for {seconds:g} s: {samples_expected} samples published, "
-          f"{samples_expected / wall:.0f} samples/s achieved")
+          f"{samples_expected / wall:.0f} samples/s achieved"
+          + (f", bag compression {compression}" if record else ""))
     print(f"  monitor: {run.samples} samples judged, {run.lost_samples} lost "
           f"(expected {samples_expected})")
     if record:
@@ -172,7 +175,9 @@ def bench_stream(seconds: float, rate: float = 1.0, record: bool = True) -> None
               f"all topics {bag_counts}")
     print(f"  wall {wall:.2f} s for {seconds:g} s simulated; CPU share over that window: "
           + ", ".join(f"{k} {(cpu1[k] - cpu0[k]) / wall * 100:.0f} %" for k in procs)
-          + f" (of one core; {os.cpu_count()} cores)")
+          + f" (of one core; {os.cpu_count()} cores); CPU per sample: "
+          + ", ".join(f"{k} {(cpu1[k] - cpu0[k]) / samples_expected * 1e6:.0f} µs" for k in procs)
+          + f"; load average {os.getloadavg()[0]:.1f} (other work on the machine)")
 
 
 def _bag_counts(out: Path) -> dict[str, int]:
@@ -201,11 +206,13 @@ def main() -> int:
     parser.add_argument("--real-time-factor", type=float, default=1.0,
                         help="stream pace (0: as fast as possible, with ack windows)")
     parser.add_argument("--no-record", action="store_true", help="stream without the recorder")
+    parser.add_argument("--compression", default="zstd", choices=("zstd", "lz4", "none"),
+                        help="the recorder's chunk compression (default zstd)")
     args = parser.parse_args()
     if not args.skip_run:
         bench_run()
     if not args.skip_stream:
-        bench_stream(args.seconds, args.real_time_factor, not args.no_record)
+        bench_stream(args.seconds, args.real_time_factor, not args.no_record, args.compression)
     return 0
 
 

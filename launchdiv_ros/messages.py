@@ -587,7 +587,8 @@ class StateParser:
         self._size = -1
         self._head = b""
         self._fixed = b""  # bytes 12 … end of the names (frame_id length, frame_id, names)
-        self._lengths: tuple[tuple[int, bytes], ...] = ()  # (offset, 4 bytes) of each array size
+        # (offset, its 4 bytes) of the three array sizes; never matches before the first parse
+        self._lengths: tuple[tuple[int, bytes], ...] = ((0, b"-"),) * 3
         self._run_id = ""
         self._name_count = 0
         self._stamp = struct.Struct("<iI")
@@ -601,7 +602,9 @@ class StateParser:
             len(data) == self._size
             and data.startswith(self._head)
             and data.startswith(self._fixed, 12)
-            and all(data.startswith(value, offset) for offset, value in self._lengths)
+            and data.startswith(self._lengths[0][1], self._lengths[0][0])
+            and data.startswith(self._lengths[1][1], self._lengths[1][0])
+            and data.startswith(self._lengths[2][1], self._lengths[2][0])
         ):
             sec, nanosec = self._stamp.unpack_from(data, 4)
             self.reused += 1
