@@ -34,6 +34,7 @@ from launchdiv_ros.core.divergence import (
 from launchdiv_ros.core.errors import BagError, InputError
 
 # The monitor and this module run the same core function on the same recorded floats, and the
+NO_RUN_JUDGED = "no run was judged (every run is stale or stops before compare_time)"
 # status values are written as repr (exact round trip): agreement is expected to the last bit.
 # The tolerances only absorb a monitor that formats or accumulates differently.
 DEFAULT_ATOL_RAD = 1e-12
@@ -101,9 +102,16 @@ class AnalysisReport:
     notes: tuple[str, ...] = field(default=())
 
     @property
+    def judged_runs(self) -> int:
+        """Runs with a recomputed verdict (stable or unstable): stale or cut runs are not."""
+        return sum(r.recomputed is not None for r in self.runs)
+
+    @property
     def agree(self) -> bool:
-        """True when every run and every sweep agrees."""
-        return all(r.agree for r in self.runs) and all(s.agree for s in self.sweeps)
+        """True when every run and every sweep agrees and at least one run was judged: a bag
+        whose every run went stale holds no verdict, and no verdict is not agreement."""
+        return (self.judged_runs > 0 and all(r.agree for r in self.runs)
+                and all(s.agree for s in self.sweeps))
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -111,6 +119,7 @@ class AnalysisReport:
             "complete_bag": self.complete_bag,
             "message_count": self.message_count,
             "agree": self.agree,
+            "judged_runs": self.judged_runs,
             "tolerance": {"atol_rad": self.atol_rad, "rtol": self.rtol},
             "runs": [r.to_dict() for r in self.runs],
             "sweeps": [s.to_dict() for s in self.sweeps],
@@ -340,6 +349,8 @@ def analyze_bag(
         _check_sweep(sid, [c for c in checks if c.sweep_id == sid], recorded.sweeps.get(sid), rtol)
         for sid in sweep_ids
     )
+    if not any(c.recomputed is not None for c in checks):
+        notes.append(NO_RUN_JUDGED)
     if not reader.complete:
         notes.append("bag was not closed cleanly (no summary or no metadata.yaml): read to its "
                      "last flush")  # fmt: skip

@@ -123,3 +123,19 @@ def test_bag_without_runs_is_refused(tmp_path) -> None:
     with pytest.raises(BagError, match="holds no run"):
         analyze_bag(tmp_path / "empty")
     assert math.isfinite(SWEEP.lambda0)
+
+
+def test_bag_where_no_run_was_judged_is_not_agreement(tmp_path, capsys) -> None:
+    # every run stale before t_c: nothing was judged, offline nor online
+    cuts = {f"run-{i:02d}": 0.005 for i in range(len(SWEEP.lambdas))}
+    bag = write_synthetic_sweep(tmp_path / "all_stale", SWEEP, drop_after_s=cuts)
+    report = analyze_bag(bag)
+    assert all(r.agree for r in report.runs)  # each run alone: stale in both
+    assert report.judged_runs == 0
+    assert not report.agree
+    assert any("no run was judged" in note for note in report.notes)
+    assert cli_main(["analyze", str(bag)]) == 1
+    assert "no run was judged" in capsys.readouterr().out
+    assert cli_main(["analyze", str(bag), "--json"]) == 1
+    document = json.loads(capsys.readouterr().out)
+    assert document["agree"] is False and document["judged_runs"] == 0

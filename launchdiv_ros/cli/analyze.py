@@ -87,5 +87,8 @@ def run(args: argparse.Namespace) -> int:
               f"{_fmt(s.recorded_lambda_div_N, '.8g')} N: {verdict}")
     for note in report.notes:
         print(f"  note: {note}")
+    if report.judged_runs == 0:
+        print("DISAGREE: no run was judged")
+        return EXIT_DISAGREE
     print("AGREE" if report.agree else "DISAGREE")
     return EXIT_AGREE if report.agree else EXIT_DISAGREE
