@@ -54,8 +54,6 @@ def generate_launch_description() -> LaunchDescription:
              name="divergence_monitor_node", parameters=[params_file], output="screen"),
         Node(package=PACKAGE, executable="viz_node", name="viz_node",
              parameters=[params_file, overrides], output="screen"),
-        Node(package=PACKAGE, executable="viz_node", name="viz_node",
-             parameters=[params_file, overrides], output="screen"),
         Node(package=PACKAGE, executable="recorder_node", name="recorder",
              parameters=[params_file, {"out_dir": LaunchConfiguration("out_dir")}],
              output="screen"),
