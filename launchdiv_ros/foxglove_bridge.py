@@ -207,22 +207,11 @@ class LiveForwarder:
         self._timer = node.create_timer(discovery_period_s, self.discover)
 
     def _subscribe(self, name: str, type_name: str, *, latched: bool, depth: int) -> None:
-        import importlib
-
-        from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-
-        from launchdiv_ros.bag import msgdefs
-
         if name in self._subscriptions:
             return
-        package, message = msgdefs.split_type(type_name)
-        msg_class = getattr(importlib.import_module(f"{package}.msg"), message)
+        msg_class = topics.message_class_of_type(type_name)
         self.bridge.advertise(name, type_name, latched=latched, depth=depth)
-        qos = QoSProfile(
-            history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=ReliabilityPolicy.RELIABLE,
-            durability=(DurabilityPolicy.TRANSIENT_LOCAL if latched
-                        else DurabilityPolicy.VOLATILE),
-        )
+        qos = topics.make_qos(depth, latched=latched)
 
         def forward(data: bytes, topic: str = name) -> None:
             self.bridge.publish(topic, data)

@@ -12,7 +12,6 @@ log-time gap divided by ``rate``.
 
 from __future__ import annotations
 
-import importlib
 import math
 import os
 import threading
@@ -23,7 +22,6 @@ from typing import Any
 
 from launchdiv_ros import topics
 from launchdiv_ros.bag import BagReader, QosProfile, TopicInfo
-from launchdiv_ros.bag.msgdefs import split_type
 from launchdiv_ros.core.errors import BagError, InputError
 
 DEFAULT_DEPTH_CAP = 10_000
@@ -69,27 +67,14 @@ def replay_profile(topic: TopicInfo) -> QosProfile:
 
 
 def _rclpy_qos(profile: QosProfile) -> Any:
-    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-
-    return QoSProfile(
-        history=HistoryPolicy.KEEP_LAST,
-        depth=profile.depth,
-        reliability=(
-            ReliabilityPolicy.RELIABLE
-            if profile.reliability == "reliable"
-            else ReliabilityPolicy.BEST_EFFORT
-        ),
-        durability=(
-            DurabilityPolicy.TRANSIENT_LOCAL if profile.latched else DurabilityPolicy.VOLATILE
-        ),
-    )
+    return topics.make_qos(profile.depth, reliable=profile.reliability == "reliable",
+                           latched=profile.latched)
 
 
 def _message_class(topic: TopicInfo) -> Any:
-    package, name = split_type(topic.type)
     try:
-        return getattr(importlib.import_module(f"{package}.msg"), name)
-    except (ImportError, AttributeError):
+        return topics.message_class_of_type(topic.type)
+    except InputError:
         raise BagError(
             f"topic = '{topic.name}': type {topic.type} is not installed, cannot republish"
         ) from None

@@ -21,6 +21,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, Literal
 
+from launchdiv_ros.core.errors import InputError
+
 NAMESPACE = "/launchdiv"
 
 LOADS = "/launchdiv/aero/loads"
@@ -164,33 +166,45 @@ TOPIC_QOS: dict[str, QosSpec] = {
 }
 
 
-def qos_profile(topic: str) -> Any:
-    """The rclpy QoSProfile of a launchdiv topic (imports rclpy; call after rosenv.prepare())."""
+def make_qos(depth: int, *, reliable: bool = True, latched: bool = False) -> Any:
+    """An rclpy keep-last QoSProfile (imports rclpy; call after rosenv.prepare()).
+
+    ``latched``: transient local, so a late subscriber still gets the last ``depth`` messages.
+    """
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-    spec = TOPIC_QOS[topic]
     return QoSProfile(
         history=HistoryPolicy.KEEP_LAST,
-        depth=spec.depth,
-        reliability=(
-            ReliabilityPolicy.RELIABLE
-            if spec.reliability == "reliable"
-            else ReliabilityPolicy.BEST_EFFORT
-        ),
-        durability=(
-            DurabilityPolicy.TRANSIENT_LOCAL
-            if spec.durability == "transient_local"
-            else DurabilityPolicy.VOLATILE
-        ),
+        depth=depth,
+        reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
     )
+
+
+def qos_profile(topic: str) -> Any:
+    """The rclpy QoSProfile of a launchdiv topic (imports rclpy; call after rosenv.prepare())."""
+    spec = TOPIC_QOS[topic]
+    return make_qos(spec.depth, reliable=spec.reliability == "reliable",
+                    latched=spec.durability == "transient_local")
+
+
+def message_class_of_type(type_name: str) -> Any:
+    """The rclpy message class of ``pkg/msg/Type`` (or ``pkg/Type``); InputError when it is not
+    a .msg interface or its package is not installed."""
+    import importlib
+
+    from launchdiv_ros.bag.msgdefs import split_type
+
+    package, name = split_type(type_name)
+    try:
+        return getattr(importlib.import_module(f"{package}.msg"), name)
+    except (ImportError, AttributeError):
+        raise InputError(f"type = {type_name!r}: message package not installed") from None
 
 
 def message_class(topic: str) -> Any:
     """The rclpy message class of a launchdiv topic (imports the message package)."""
-    import importlib
-
-    package, _, name = TOPIC_TYPES[topic].split("/")
-    return getattr(importlib.import_module(f"{package}.msg"), name)
+    return message_class_of_type(TOPIC_TYPES[topic])
 
 
 # --- auxiliary topics (issue 7: report from a bag alone, 3D view) ----------------------------

@@ -46,7 +46,6 @@ from rclpy.qos import (  # noqa: E402
 from rclpy.signals import SignalHandlerOptions  # noqa: E402
 
 from launchdiv_ros.bag import BagWriter, QosProfile  # noqa: E402
-from launchdiv_ros.bag.msgdefs import split_type  # noqa: E402
 from launchdiv_ros.core.errors import BagError, InputError  # noqa: E402
 from launchdiv_ros.nodes._base import (  # noqa: E402
     BATCH_WAIT_S,
@@ -197,11 +196,8 @@ class RecorderNode(Node):
 
     def _subscribe(self, topic: str, msg_type: str, publishers: list[Any]) -> None:
         try:
-            package, name = split_type(msg_type)
-            import importlib
-
-            msg_class = getattr(importlib.import_module(f"{package}.msg"), name)
-        except (InputError, ImportError, AttributeError) as err:
+            msg_class = topics.message_class_of_type(msg_type)
+        except InputError as err:
             self._warn_once(topic, f"{topic} [{msg_type}]: not recorded ({err})")
             return
         offered = [offered_profile(info.qos_profile) for info in publishers]
