@@ -42,6 +42,39 @@ def test_gust_starts_at_rest_with_incidence_alpha0(vehicle):
     np.testing.assert_allclose(response.time[-1], 0.018, rtol=0, atol=1e-15)
 
 
+def test_held_stepping_is_the_papers_mode_by_mode_recurrence(vehicle):
+    """physics.md §4 written out station by station and mode by mode, independently of the
+    stepper's affine-map form: loads from the local incidences, held over the step, each mode
+    advanced by its closed form (elastic and rigid)."""
+    basis, station_loads = vehicle
+    lam, dt, steps = 2.0e5, 1e-3, 18
+    omega = np.asarray(basis.frequencies)
+    y_shape, psi_shape = np.asarray(basis.deflection), np.asarray(basis.slope)
+    q, qdot = np.zeros(omega.size), np.zeros(omega.size)
+    expected = [np.full(y_shape.shape[1], ALPHA0)]
+    for _ in range(steps):
+        alpha = ALPHA0 - psi_shape.T @ q
+        force = lam * station_loads.cn_alpha * alpha
+        moment = lam * station_loads.reference_length * station_loads.cm_alpha * alpha
+        load = np.array([np.sum(force * y_shape[k] - moment * psi_shape[k])
+                         for k in range(omega.size)])
+        for k, w in enumerate(omega):
+            if w == 0.0:
+                q[k], qdot[k] = (q[k] + qdot[k] * dt + load[k] * dt**2 / 2,
+                                 qdot[k] + load[k] * dt)
+            else:
+                d = load[k] / w**2
+                q[k], qdot[k] = ((q[k] - d) * math.cos(w * dt) + qdot[k] / w * math.sin(w * dt)
+                                 + d,
+                                 -w * (q[k] - d) * math.sin(w * dt) + qdot[k] * math.cos(w * dt))
+        expected.append(ALPHA0 - psi_shape.T @ q)
+    response = simulate_gust(basis, station_loads, lam, ALPHA0, dt, steps * dt)
+    scale = np.max(np.abs(np.array(expected) - ALPHA0))
+    assert scale > 1e-3  # the loads really moved the vehicle
+    np.testing.assert_allclose(response.local_incidence, np.array(expected), rtol=0,
+                               atol=1e-11 * max(1.0, scale))
+
+
 def test_batch_history_equals_the_stepper_sample_by_sample(vehicle):
     basis, station_loads = vehicle
     response = simulate_gust(basis, station_loads, 1.5e5, ALPHA0, 1e-3, 0.018)

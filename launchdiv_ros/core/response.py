@@ -170,6 +170,12 @@ class GustStepper:
         self._deflection = np.asarray(basis.deflection, dtype=float)
         self._slope = np.asarray(basis.slope, dtype=float)
         modes = self.operators.frequencies.size
+        stations = self._deflection.shape[1]
+        # [y; ẏ; ψ] = output @ [q; q̇]: one product per sample instead of three.
+        self._output = np.zeros((3 * stations, 2 * modes))
+        self._output[:stations, :modes] = self._deflection.T
+        self._output[stations : 2 * stations, modes:] = self._deflection.T
+        self._output[2 * stations :, :modes] = self._slope.T
         self.q = self._initial("initial_q", initial_q, modes)
         self.qdot = self._initial("initial_qdot", initial_qdot, modes)
         self.step_index = 0
@@ -197,6 +203,19 @@ class GustStepper:
         self._omega_sin = omega * np.sin(omega * dt)  # ω sin(ωΔt)
         half = np.sinc(omega * dt / (2.0 * np.pi))
         self._one_minus_cos_over_omega2 = 0.5 * dt * dt * half * half  # (1 − cos ωΔt)/ω²
+        # The held load Q = λ(b α0 − A q) is linear in the state, so the whole step is one affine
+        # map x₊ = Φ x + Γ of x = [q, q̇]: the same arithmetic as advancing each mode under Q, in
+        # one small matrix product (the ROS response node steps at 10 kHz).
+        ops = self.operators
+        lam_a = self.lambda_N * ops.stiffness
+        forcing = self.lambda_N * ops.gust * self.alpha0_rad
+        cos, sin_w, w_sin = self._cos, self._sin_over_omega, self._omega_sin
+        one_minus = self._one_minus_cos_over_omega2
+        self._phi = np.block([
+            [np.diag(cos) - one_minus[:, None] * lam_a, np.diag(sin_w)],
+            [-np.diag(w_sin) - sin_w[:, None] * lam_a, np.diag(cos)],
+        ])
+        self._gamma = np.concatenate((one_minus * forcing, sin_w * forcing))
 
     def _prepare_exact(self) -> None:
         # x = [q, q̇], ẋ = S x + f with S = [[0, I], [−(Ω² + λA), 0]], f = [0, λ b α0]: one
@@ -228,29 +247,25 @@ class GustStepper:
         return self._deflection @ force - self._slope @ moment
 
     def advance(self) -> None:
-        """Advance the modal state (q, q̇) by one step Δt."""
-        if self.method == "held":
-            load = self.modal_loads(self.local_incidence())
-            q, qdot = self.q, self.qdot
-            self.q = (
-                self._cos * q
-                + self._sin_over_omega * qdot
-                + self._one_minus_cos_over_omega2 * load
-            )
-            self.qdot = -self._omega_sin * q + self._cos * qdot + self._sin_over_omega * load
-        else:
-            state = self._phi @ np.concatenate((self.q, self.qdot)) + self._gamma
-            modes = self.q.size
-            self.q, self.qdot = state[:modes], state[modes:]
+        """Advance the modal state (q, q̇) by one step Δt.
+
+        Held loads: each mode advanced exactly under Q = λ(b α0 − A q) frozen at the step start;
+        exact: the matrix exponential of the coupled system. Both are x₊ = Φ x + Γ.
+        """
+        state = self._phi @ np.concatenate((self.q, self.qdot)) + self._gamma
+        modes = self.q.size
+        self.q, self.qdot = state[:modes], state[modes:]
         self.step_index += 1
 
     def current(self) -> ResponseSample:
         """The present sample: (t s, y m, ẏ m/s, ψ rad, α rad), one value per station."""
-        psi = self._slope.T @ self.q
+        fields = self._output @ np.concatenate((self.q, self.qdot))
+        stations = fields.size // 3
+        psi = fields[2 * stations :]
         return ResponseSample(
             t=self.time,
-            y=self._deflection.T @ self.q,
-            ydot=self._deflection.T @ self.qdot,
+            y=fields[:stations],
+            ydot=fields[stations : 2 * stations],
             psi=psi,
             alpha=self.alpha0_rad - psi,
         )
