@@ -24,7 +24,7 @@ modal_basis_node:
 structural_response_node:
   ros__parameters:
     config: ""             # vehicle YAML (read-only): d_ref, A_ref
-    lambda_values: []      # from the vehicle file (analysis.lambda_sweep); override: λ = q·A_ref, N (> 0)
+    lambda_values: []      # from the vehicle file (analysis.lambda_sweep); override: λ = q·A_ref, N (> 0, ≤ 1e9)
     alpha_deg: .nan        # from the vehicle file (flight.alpha_deg); override: non-zero, −20 … 20 deg
     time_step: .nan        # from the vehicle file (analysis.time_step); override: Δt, 1e-7 … 1 s
     end_time: .nan         # from the vehicle file (analysis.end_time); override: Δt … 100 s
@@ -36,10 +36,12 @@ structural_response_node:
     alpha_study_deg: []    # from the vehicle file (analysis.alpha_study_deg); α-study runs, deg
     autostart: false       # start a sweep once the inputs are in (else call ~/start)
     wait_for_subscribers: 0   # a sweep starts once this many readers match state and run_info
+    sweep_tag: ""          # suffix of every sweep id (empty: a uuid4 of the node)
 
 divergence_monitor_node:
   ros__parameters:
     stale_timeout: 2.0     # s without samples before a run (and its sweep) is STALE: 0.01 … 3600
+    sweep_tag: ""          # follow only sweeps whose id holds this (empty: every sweep)
 
 viz_node:
   ros__parameters:

@@ -4,8 +4,9 @@ Two ways, one parameter set (:func:`graph_parameters`, the same node names and k
 config/params.yaml):
 
 - :class:`ProcessGraph` (the default, as a launch file would): each node its own process,
-  ``python -m launchdiv_ros.nodes.<node>`` with a generated ``--params-file``, its output in a log
-  file. :meth:`ProcessGraph.dead` names a node that exited and its exit code.
+  ``python -m launchdiv_ros.nodes.<node>`` with a generated ``--params-file``, its output in
+  ``<log_dir>/<node>.log`` (``launchdiv run``: ``<out>/logs/``, so nothing is left elsewhere).
+  :meth:`ProcessGraph.dead` names a node that exited and its exit code.
 - :class:`InProcessGraph` (``--single-process``): every node in this process, spun by one
   MultiThreadedExecutor on a background thread.
 
@@ -19,7 +20,6 @@ import os
 import signal
 import subprocess
 import sys
-import tempfile
 import threading
 import time
 from collections.abc import Sequence
@@ -70,6 +70,7 @@ def graph_parameters(
     real_time_factor: float | None = None,
     resolution: str | None = None,
     stale_timeout: float | None = None,
+    sweep_tag: str | None = None,
 ) -> dict[str, dict[str, Any]]:
     """Parameters of every node of a run, keyed by node name (None values are left out).
 
@@ -78,7 +79,8 @@ def graph_parameters(
     so the vehicle file stays the one source of truth.
 
     The response node autostarts once the monitor (and the recorder, when recording) are
-    matched on its topics, so neither misses a sample.
+    matched on its topics, so neither misses a sample. ``sweep_tag`` (a uuid4 hex) goes into
+    every sweep id of the response node, and the monitor follows only sweeps holding it.
     """
     readers = (1 if out_dir is None else 2) + 1  # + viz_node (state and run_info)
     parameters: dict[str, dict[str, Any]] = {
@@ -92,8 +94,9 @@ def graph_parameters(
             "autostart": True,
             "alpha_study": True,  # the report's Fig. 5 from the bag
             "wait_for_subscribers": readers,
+            "sweep_tag": sweep_tag,
         },
-        "divergence_monitor_node": {"stale_timeout": stale_timeout},
+        "divergence_monitor_node": {"stale_timeout": stale_timeout, "sweep_tag": sweep_tag},
         "viz_node": {"config": config, "resolution": resolution},
     }
     if out_dir is not None:
@@ -117,11 +120,12 @@ class ProcessGraph:
     """Each node its own process; output to ``<log_dir>/<node>.log``."""
 
     def __init__(self, parameters: dict[str, dict[str, Any]], env: dict[str, str] | None = None,
-                 log_dir: str | None = None) -> None:
+                 *, log_dir: str | os.PathLike[str]) -> None:
         rosenv.prepare()
         self.parameters = parameters
         self.env = dict(os.environ if env is None else env)
-        self.log_dir = Path(log_dir or tempfile.mkdtemp(prefix="launchdiv_run_"))
+        # The caller's folder (no temporary one: nothing may be left behind outside the run).
+        self.log_dir = Path(log_dir)
         self.log_dir.mkdir(parents=True, exist_ok=True)
         self.processes: dict[str, subprocess.Popen] = {}
         self._logs: list[Any] = []
@@ -188,7 +192,8 @@ class InProcessGraph:
     """
 
     def __init__(self, parameters: dict[str, dict[str, Any]], context: Any,
-                 env: dict[str, str] | None = None, log_dir: str | None = None) -> None:
+                 env: dict[str, str] | None = None, *,
+                 log_dir: str | os.PathLike[str]) -> None:
         self.parameters = parameters
         self.context = context
         self.nodes: dict[str, Any] = {}
@@ -218,7 +223,7 @@ class InProcessGraph:
             self.nodes[name] = node
             self._executor.add_node(node)
         if child_parameters:
-            self.children = ProcessGraph(child_parameters, self._env, self._log_dir)
+            self.children = ProcessGraph(child_parameters, self._env, log_dir=self._log_dir)
             self.children.start()
         self._thread = threading.Thread(target=self._spin, name="launchdiv-graph", daemon=True)
         self._thread.start()

@@ -12,9 +12,11 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -43,16 +45,36 @@ def offline() -> dict:
     return json.loads(out.stdout)
 
 
-@pytest.mark.parametrize("mode", [[], ["--single-process"]], ids=["processes", "single"])
-def test_run_verdicts_equal_launchdiv_divergence(tmp_path, offline, mode) -> None:
+# processes: space-separated λ, the domain from --domain-id only (the children must inherit it,
+# or the supervisor never hears them); single: comma-separated λ as `divergence` takes them.
+@pytest.mark.parametrize(("mode", "lambdas"), [([], list(LAMBDAS)),
+                                               (["--single-process"], [",".join(LAMBDAS)])],
+                         ids=["processes", "single"])
+def test_run_verdicts_equal_launchdiv_divergence(tmp_path, offline, mode, lambdas) -> None:
     out = tmp_path / "bag"
+    env = rh.isolated_env()
+    if not mode:
+        del env["ROS_DOMAIN_ID"]
+        mode = ["--domain-id", str(rh.DOMAIN_ID)]
+    temporary = set(Path(tempfile.gettempdir()).glob("launchdiv_run_*"))
     proc = subprocess.run(
-        launchdiv("run", str(SAMPLE), "--out", str(out), "--json", "--lambda", *LAMBDAS,
+        launchdiv("run", str(SAMPLE), "--out", str(out), "--json", "--lambda", *lambdas,
                   *COMMON, *mode),
-        env=rh.isolated_env(), capture_output=True, text=True, timeout=180,
+        env=env, capture_output=True, text=True, timeout=180,
     )  # fmt: skip
     assert proc.returncode == 0, proc.stderr[-3000:]
     doc = json.loads(proc.stdout)
+    # one globally unique sweep id per run: sweep<NN>_<HHMMSS>_<uuid4 hex>
+    assert re.fullmatch(r"sweep\d\d_\d{6}_[0-9a-f]{32}", doc["sweep_id"]), doc["sweep_id"]
+    # the exact boundary of `divergence --json`, from the loads and modes the graph published
+    assert doc["stability_boundary"]["kind"] == offline["stability_boundary"]["kind"]
+    assert doc["stability_boundary"]["lambda_N"] == pytest.approx(
+        offline["stability_boundary"]["lambda_N"], rel=1e-9)
+    # the nodes' logs are in <out>/logs/, nothing is left in the temporary folder
+    assert set(Path(tempfile.gettempdir()).glob("launchdiv_run_*")) <= temporary
+    if "--single-process" not in mode:
+        assert doc["logs_dir"] == str(out / "logs")
+        assert doc["sweep_id"] in (out / "logs" / "structural_response_node.log").read_text()
     assert doc["state"] == "complete" and doc["error"] is None
     assert [r["lambda_N"] for r in doc["runs"]] == [float(v) for v in LAMBDAS]
     for online, ref in zip(doc["runs"], offline["runs"], strict=True):
@@ -142,14 +164,70 @@ def test_ctrl_c_stops_the_graph_and_finishes_the_bag(tmp_path) -> None:
     ("args", "field"),
     [
         (["/nonexistent/vehicle.yaml"], "no such vehicle file"),
-        (["--lambda", "-5"], "--lambda -5"),
+        (["--lambda", "-5"], "--lambda"),
+        (["--lambda", "1e300"], "--lambda"),  # the response overflows
+        (["--lambda", "30000,x"], "--lambda"),
         (["--real-time-factor", "-1"], "--real-time-factor"),
+        (["--real-time-factor", "5000"], "--real-time-factor"),  # the node's range: 0…1000
         (["--alpha-deg", "0"], "--alpha-deg"),
+        (["--alpha-deg", "30"], "--alpha-deg"),
+        (["--resolution", "bogus"], "--resolution"),
+        (["--stale-timeout", "-1"], "--stale-timeout"),
+        (["--stale-timeout", "0"], "--stale-timeout"),
+        (["--domain-id", "233"], "--domain-id"),
     ],
 )
-def test_bad_input_exits_2_with_one_line(tmp_path, args, field) -> None:
-    proc = subprocess.run(launchdiv("run", "--out", str(tmp_path / "bag"), *args),
-                          env=rh.isolated_env(), capture_output=True, text=True, timeout=60)
-    assert proc.returncode == 2
-    assert field in proc.stderr and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+@pytest.mark.filterwarnings("ignore::DeprecationWarning")  # of imports, shown by pytest only
+def test_bad_input_exits_2_with_one_line(tmp_path, capsys, monkeypatch, args, field) -> None:
+    # in this process (the checks come before any node or file): fast, and nothing may start
+    from launchdiv_ros.cli import main as cli_main
+
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(rh.DOMAIN_ID))
+    before = set(Path(tempfile.gettempdir()).glob("launchdiv_run_*"))
+    assert cli_main(["run", "--out", str(tmp_path / "bag"), *args]) == 2
+    err = capsys.readouterr().err
+    assert field in err and len(err.strip().splitlines()) == 1, err
     assert not (tmp_path / "bag").exists()
+    assert set(Path(tempfile.gettempdir()).glob("launchdiv_run_*")) == before
+
+
+def test_out_is_checked_before_the_run(tmp_path, capsys, monkeypatch) -> None:
+    from launchdiv_ros.cli import main as cli_main
+
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(rh.DOMAIN_ID))
+    missing = tmp_path / "no" / "such" / "bag"
+    assert cli_main(["run", "--out", str(missing)]) == 2
+    assert "does not exist" in capsys.readouterr().err
+    assert not (tmp_path / "no").exists()  # no parent was created
+    full = tmp_path / "full"
+    full.mkdir()
+    (full / "other.txt").write_text("a previous run")
+    assert cli_main(["run", "--out", str(full)]) == 2
+    assert "not empty" in capsys.readouterr().err
+    assert sorted(p.name for p in full.iterdir()) == ["other.txt"]
+
+
+@pytest.mark.filterwarnings("ignore::DeprecationWarning")
+def test_run_refuses_a_domain_where_a_launchdiv_graph_runs(tmp_path, capsys) -> None:
+    import rclpy
+
+    from launchdiv_ros.cli import main as cli_main
+
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=rh.DOMAIN_ID)
+    other = rclpy.create_node("divergence_monitor_node", context=context)  # another graph's
+    try:
+        started = time.monotonic()
+        code = cli_main(["run", "--out", str(tmp_path / "bag"), "--domain-id",
+                         str(rh.DOMAIN_ID)])  # fmt: skip
+        waited = time.monotonic() - started
+    finally:
+        other.destroy_node()
+        rclpy.try_shutdown(context=context)
+    assert code == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1, err
+    assert (f"another launchdiv graph is running in ROS domain {rh.DOMAIN_ID} "
+            f"(divergence_monitor_node); set ROS_DOMAIN_ID or --domain-id") in err
+    assert not (tmp_path / "bag").exists()
+    assert waited < 10.0

@@ -65,11 +65,15 @@ class _Span:
         self.count += 1
 
 
+RUN_LOGS_DIR = "logs"  # the one entry a bag directory may already hold
+
+
 class BagWriter:
     """Write serialized (CDR) messages into a rosbag2 MCAP bag directory.
 
     Args:
-        out_dir: the bag directory; must not exist yet or be empty (rosbag2 refuses to overwrite).
+        out_dir: the bag directory; must not exist yet or be empty but for a ``logs/`` folder
+            (rosbag2 refuses to overwrite).
         name: file stem, the file is ``<name>_0.mcap``; default the directory name.
         flush_period_s: longest time (s, in (0, 1]) between flushes while messages arrive.
         compression: "zstd" (default), "lz4" or "none" (per chunk).
@@ -92,8 +96,12 @@ class BagWriter:
             raise BagError(f"flush_period_s = {flush_period_s!r}: must be in (0, 1] s")
         if compression not in COMPRESSIONS:
             raise BagError(f"compression = {compression!r}: must be one of {sorted(COMPRESSIONS)}")
-        if self.out_dir.exists() and (not self.out_dir.is_dir() or any(self.out_dir.iterdir())):
-            raise BagError(f"out_dir = '{self.out_dir}': exists and is not an empty directory")
+        # `launchdiv run` keeps its nodes' logs in <out>/logs/ (created before the recorder)
+        if self.out_dir.exists() and (not self.out_dir.is_dir() or any(
+                not (entry.name == RUN_LOGS_DIR and entry.is_dir())
+                for entry in self.out_dir.iterdir())):
+            raise BagError(f"out_dir = '{self.out_dir}': exists and is not an empty directory "
+                           f"(a {RUN_LOGS_DIR}/ folder aside)")
         stem = name if name is not None else self.out_dir.name
         if not stem or "/" in stem or stem in {".", ".."}:
             raise BagError(f"name = {stem!r}: must be a plain file stem")

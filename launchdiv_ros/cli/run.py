@@ -4,7 +4,13 @@ The graph is the four computing nodes and the recorder (launchdiv_ros.graph), ea
 process by default or all in this one with ``--single-process``. This command is a supervisor:
 it subscribes to /launchdiv/divergence/status, waits for the sweep's final status (complete, or
 stale when the response stopped), stops the graph (the recorder last, so the bag is finished) and
-prints the paper's Table 1, λ_div, the margin and the bag path.
+prints the paper's Table 1, λ_div, the margin, the exact stability boundary and the bag path.
+
+Every option is checked (with the nodes' own ranges) before anything starts or is written. The run
+refuses to start when another launchdiv graph is already up in its ROS domain (``--domain-id``,
+default $ROS_DOMAIN_ID or 0, inherited by every node), and tags its sweeps with a uuid4 so its
+supervisor and monitor never take another graph's runs. <out>/ holds the bag, the nodes' logs
+(<out>/logs/<node>.log) and the report (<out>/report/).
 
 Exit codes: 0 the sweep completed; 1 a node died (named, with its exit code) or the sweep went
 stale; 2 bad input; 130 interrupted (Ctrl-C: the graph is stopped and the bag finished).
@@ -15,18 +21,26 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 import time
+import uuid
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
 from launchdiv_ros import graph, messages, rosenv, topics
+from launchdiv_ros.cli.common import gust_alpha_deg, output_dir
 from launchdiv_ros.core.errors import InputError
 from launchdiv_ros.core.vehicle import load_vehicle
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
 SURFACE_WAIT_S = 30.0  # longest wait for /launchdiv/viz/surface after the verdict, s
+DOMAIN_ID_RANGE = (0, 232)  # the ROS 2 domain ids usable on Linux (DDS port arithmetic)
+# A graph already running in the domain is seen within this long (participant discovery plus the
+# ROS node-name exchange take well under a second on one host), s.
+DISCOVERY_WAIT_S = 3.0
+LOGS_DIR = "logs"  # <out>/logs/<node>.log
 
 
 def register(subparsers: Any) -> None:
@@ -37,19 +51,24 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("config", nargs="?", default=None,
                    help="vehicle YAML (default: the sample vehicle)")
-    p.add_argument("--out", default=None,
-                   help="bag directory (default runs/<UTC timestamp>_<vehicle name>/)")
+    p.add_argument("--out", default=None, type=output_dir,
+                   help="bag directory, new or empty; its parent must exist (default "
+                        "runs/<UTC timestamp>_<vehicle name>/); the nodes' logs go to <out>/logs/")
     p.add_argument("--single-process", action="store_true",
                    help="all nodes in this process (MultiThreadedExecutor)")
     p.add_argument("--real-time-factor", type=float, default=0.0, metavar="R",
                    help="0 = as fast as possible (default), 1 = wall-clock pace")
-    p.add_argument("--lambda", dest="lambda_values", type=float, nargs="+", default=None,
-                   metavar="N", help="λ values, N (default: the vehicle's analysis.lambda_sweep)")
-    p.add_argument("--alpha-deg", type=float, default=None, metavar="A",
+    p.add_argument("--lambda", dest="lambda_values", nargs="+", default=None, metavar="L",
+                   help="λ values, N, comma- or space-separated: 30000,35000 or 30000 35000 "
+                        "(default: the vehicle's analysis.lambda_sweep)")
+    p.add_argument("--alpha-deg", type=gust_alpha_deg, default=None, metavar="A",
                    help="gust angle α0, deg (default: flight.alpha_deg)")
     p.add_argument("--resolution", default=None, help="panel mesh resolution")
     p.add_argument("--stale-timeout", type=float, default=None, metavar="S",
                    help="monitor: seconds without samples before a run is STALE")
+    p.add_argument("--domain-id", type=_domain_id, default=None, metavar="N",
+                   help=f"ROS domain of the graph, {DOMAIN_ID_RANGE[0]}…{DOMAIN_ID_RANGE[1]} "
+                        "(default: $ROS_DOMAIN_ID, else 0)")
     p.add_argument("--timeout", type=float, default=600.0, metavar="S",
                    help="give up after this many seconds (default 600)")
     p.add_argument("--json", action="store_true", help="print one JSON document")
@@ -61,22 +80,103 @@ def register(subparsers: Any) -> None:
     p.set_defaults(handler=run)
 
 
-def _check_arguments(args: argparse.Namespace) -> None:
-    rate = args.real_time_factor
-    if not math.isfinite(rate) or rate < 0.0:
-        raise InputError(f"--real-time-factor = {rate:g}: must be >= 0")
-    if args.lambda_values is not None:
-        for value in args.lambda_values:
-            if not math.isfinite(value) or value <= 0.0:
-                raise InputError(f"--lambda {value:g}: every λ must be finite and > 0 N")
-        if len(set(args.lambda_values)) != len(args.lambda_values):
-            raise InputError(f"--lambda {args.lambda_values}: must not repeat a λ")
-    if args.alpha_deg is not None:
-        a = args.alpha_deg
-        if not math.isfinite(a) or a == 0.0 or abs(a) > 20.0:
-            raise InputError(f"--alpha-deg = {a:g}: must be non-zero with |α| <= 20°")
-    if args.timeout <= 0.0:
+def _domain_id(value: str) -> int:
+    """argparse type of --domain-id: an integer in DOMAIN_ID_RANGE."""
+    low, high = DOMAIN_ID_RANGE
+    try:
+        number = int(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{value!r}: must be an integer") from None
+    if not low <= number <= high:
+        raise argparse.ArgumentTypeError(f"{value!r}: must be in {low}…{high}")
+    return number
+
+
+def domain_id_of(args: argparse.Namespace) -> int:
+    """--domain-id, else $ROS_DOMAIN_ID, else 0 (the ROS default)."""
+    if args.domain_id is not None:
+        return int(args.domain_id)
+    text = os.environ.get("ROS_DOMAIN_ID", "").strip()
+    if not text:
+        return 0
+    try:
+        return _domain_id(text)
+    except argparse.ArgumentTypeError as err:
+        raise InputError(f"ROS_DOMAIN_ID = {err}; or give --domain-id") from None
+
+
+def lambda_values_of(tokens: list[str] | None) -> list[float] | None:
+    """--lambda 30000,35000 or --lambda 30000 35000 (or both mixed): λ values, N.
+
+    The tokens are joined with commas and read by ``launchdiv divergence``'s own parser."""
+    if tokens is None:
+        return None
+    from launchdiv_ros.cli.divergence import parse_lambda_list
+
+    return parse_lambda_list(",".join(token.strip(",") for token in tokens))
+
+
+def _in_range(option: str, value: float, bounds: tuple[float, float], unit: str) -> None:
+    low, high = bounds
+    if not (math.isfinite(value) and low <= value <= high):
+        raise InputError(f"{option} = {value:g}: must be in [{low:g}, {high:g}]{unit}")
+
+
+def check_arguments(args: argparse.Namespace, vehicle: Any) -> None:
+    """Every option against the rule its node applies (the same range constants), so that a
+    value a node would refuse never starts a graph or leaves a half-written bag. Call after
+    :func:`launchdiv_ros.rosenv.prepare` (the node modules import rclpy)."""
+    from launchdiv_ros.nodes import divergence_monitor_node as monitor
+    from launchdiv_ros.nodes import structural_response_node as response
+    from launchdiv_ros.nodes.panel_loads_node import resolutions
+
+    _in_range("--real-time-factor", args.real_time_factor, response.REAL_TIME_FACTOR_RANGE, "")
+    if args.stale_timeout is not None:
+        _in_range("--stale-timeout", args.stale_timeout, monitor.STALE_TIMEOUT_RANGE_S, " s")
+    if args.resolution is not None and args.resolution not in resolutions():
+        raise InputError(f"--resolution = {args.resolution!r}: must be one of "
+                         f"{', '.join(resolutions())}")
+    if not (math.isfinite(args.timeout) and args.timeout > 0.0):
         raise InputError(f"--timeout = {args.timeout:g}: must be > 0 s")
+    analysis = vehicle.analysis
+    lambdas = args.lambda_values
+    sweep = {
+        "lambda_values": list(analysis.lambda_values) if lambdas is None else lambdas,
+        "alpha_deg": vehicle.flight.alpha_deg if args.alpha_deg is None else args.alpha_deg,
+        "time_step": analysis.time_step, "end_time": analysis.end_time,
+        "compare_time": analysis.compare_time, "method": "held",
+        "reference_lambda": vehicle.flight.reference_lambda,
+    }  # fmt: skip
+    try:
+        response.check_sweep_values(sweep)
+    except InputError as err:
+        raise InputError(f"--lambda: {err}" if lambdas is not None and "lambda" in str(err)
+                         else str(err)) from None
+    _in_range("--alpha-deg", float(sweep["alpha_deg"]), response.ALPHA_DEG_RANGE, "°")
+
+
+def _check_out(out_dir: Path) -> None:
+    """An existing --out must be an empty folder: the recorder never mixes two runs."""
+    if out_dir.exists() and (not out_dir.is_dir() or any(out_dir.iterdir())):
+        raise InputError(f"--out = '{out_dir}': exists and is not empty; the recorder needs a "
+                         f"new or empty directory")
+
+
+def another_graph(node: Any, executor: Any, since: float,
+                  wait_s: float = DISCOVERY_WAIT_S) -> list[str]:
+    """Names of launchdiv graph nodes other than ``node`` seen in its domain up to ``wait_s``
+    after ``since`` (time.monotonic() when ``node`` was created; returns at the first sighting;
+    [] when the domain is free)."""
+    ours = {spec[0] for spec in (*graph.COMPUTE_NODES, graph.RECORDER)}
+    end = since + wait_s
+    while True:
+        names = [name for name, _ in node.get_node_names_and_namespaces()]
+        # our own supervisor is in the list once; a second one is another `launchdiv run`
+        seen = sorted({n for n in names if n in ours}
+                      | ({SUPERVISOR_NAME} if names.count(SUPERVISOR_NAME) > 1 else set()))
+        if seen or time.monotonic() >= end:
+            return seen
+        executor.spin_once(timeout_sec=0.05)
 
 
 def default_out_dir(vehicle_name: str, root: str = "runs") -> Path:
@@ -90,18 +190,32 @@ def bag_file(out_dir: Path) -> Path:
     return out_dir / f"{out_dir.name}_0.mcap"
 
 
-class Supervisor:
-    """A small node of this command: keeps the monitor's latest sweep status."""
+SUPERVISOR_NAME = "launchdiv_run"
 
-    def __init__(self, context: Any) -> None:
+
+class Supervisor:
+    """A small node of this command: keeps the monitor's latest status of this run's sweeps
+    (those whose id holds ``sweep_tag``) and the latched loads and modal basis."""
+
+    def __init__(self, context: Any, sweep_tag: str = "") -> None:
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
+        from std_msgs.msg import Float64MultiArray
 
-        self.node = rclpy.create_node("launchdiv_run", context=context)
+        self.node = rclpy.create_node(SUPERVISOR_NAME, context=context)
+        self.sweep_tag = sweep_tag
+        self.foreign = 0  # statuses of another graph's sweeps, ignored
         self.latest: messages.SweepVerdict | None = None
         self.node.create_subscription(
             DiagnosticArray, topics.STATUS, self._on_status, topics.qos_profile(topics.STATUS)
         )
+        self.inputs: dict[str, Any] = {}  # the latched LOADS, FREQUENCIES, MODES messages
+        for topic in (topics.LOADS, topics.FREQUENCIES, topics.MODES):
+            self.node.create_subscription(
+                Float64MultiArray, topic,
+                lambda msg, topic=topic: self.inputs.__setitem__(topic, msg),
+                topics.qos_profile(topic),
+            )  # fmt: skip
         from visualization_msgs.msg import MarkerArray
 
         self.surface = False
@@ -113,9 +227,14 @@ class Supervisor:
 
     def _on_status(self, msg: Any) -> None:
         try:
-            self.latest = messages.sweep_from_message(msg)
+            status = messages.sweep_from_message(msg)
         except InputError as err:
             self.node.get_logger().warning(f"skipped a status: {err}")
+            return
+        if self.sweep_tag and self.sweep_tag not in status.sweep_id:
+            self.foreign += 1
+            return
+        self.latest = status
 
     @property
     def final(self) -> messages.SweepVerdict | None:
@@ -130,36 +249,63 @@ class Supervisor:
 
 
 def run(args: argparse.Namespace) -> int:
-    _check_arguments(args)
     config = str(Path(args.config).resolve()) if args.config else ""
     vehicle = load_vehicle(config or _sample_path())
-    out_dir = Path(args.out) if args.out else default_out_dir(vehicle.name)
-    if out_dir.exists():
-        raise InputError(f"--out {out_dir}: already exists; the recorder needs a new directory")
-    out_dir.parent.mkdir(parents=True, exist_ok=True)
-    parameters = graph.graph_parameters(
-        config, str(out_dir.resolve()),
-        lambda_values=args.lambda_values, alpha_deg=args.alpha_deg,
-        real_time_factor=args.real_time_factor, resolution=args.resolution,
-        stale_timeout=args.stale_timeout,
-    )  # fmt: skip
-
+    args.lambda_values = lambda_values_of(args.lambda_values)
+    domain_id = domain_id_of(args)
     rosenv.prepare()
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.signals import SignalHandlerOptions
 
+    # The supervisor joins the domain first: discovering what already runs there takes the
+    # longest, so the checks below and the figure pool's start-up overlap it.
     context = rclpy.Context()
     # Ctrl-C must reach this loop as KeyboardInterrupt, so rclpy installs no handler.
-    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+    rclpy.init(context=context, domain_id=domain_id,
+               signal_handler_options=SignalHandlerOptions.NO)
     started = time.monotonic()
-    supervisor = Supervisor(context)
-    if args.single_process:
-        nodes: Any = graph.InProcessGraph(parameters, context)
-    else:
-        nodes = graph.ProcessGraph(parameters)
+    sweep_tag = uuid.uuid4().hex  # in every sweep id of this run: sweep<NN>_<HHMMSS>_<tag>
+    supervisor = Supervisor(context, sweep_tag)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(supervisor.node)
+    pool = None
+    try:
+        check_arguments(args, vehicle)
+        if args.out is not None:
+            out_dir = Path(args.out)
+            _check_out(out_dir)
+        else:
+            out_dir = default_out_dir(vehicle.name)
+            if out_dir.exists():
+                raise InputError(f"--out {out_dir}: already exists; the recorder needs a new "
+                                 f"directory")
+        parameters = graph.graph_parameters(
+            config, str(out_dir.resolve()),
+            lambda_values=args.lambda_values, alpha_deg=args.alpha_deg,
+            real_time_factor=args.real_time_factor, resolution=args.resolution,
+            stale_timeout=args.stale_timeout, sweep_tag=sweep_tag,
+        )  # fmt: skip
+        # The report's figure workers import matplotlib while the graph runs, not after it.
+        if not args.no_report:
+            from launchdiv_ros.report import figure_pool
+
+            pool = figure_pool()
+        others = another_graph(supervisor.node, executor, started)
+    except BaseException:
+        _shutdown(executor, supervisor, context, pool)
+        raise
+    if others:
+        _shutdown(executor, supervisor, context, pool)
+        raise InputError(f"another launchdiv graph is running in ROS domain {domain_id} "
+                         f"({', '.join(others)}); set ROS_DOMAIN_ID or --domain-id")
+    out_dir.parent.mkdir(exist_ok=True)  # only the default runs/ folder can be missing here
+    log_dir = out_dir / LOGS_DIR
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
+    if args.single_process:
+        nodes: Any = graph.InProcessGraph(parameters, context, env, log_dir=log_dir)
+    else:
+        nodes = graph.ProcessGraph(parameters, env, log_dir=log_dir)
     code = EXIT_OK
     failure = ""
     from launchdiv_ros.progress import Progress, progress_enabled
@@ -171,6 +317,7 @@ def run(args: argparse.Namespace) -> int:
 
         live = LiveBridgeThread(host=args.host, port=args.foxglove)
         print(f"launchdiv: run: foxglove on ws://{args.host}:{live.start()}", file=sys.stderr)
+    exits: dict[str, int] = {}
     try:
         nodes.start()
         deadline = started + args.timeout
@@ -208,9 +355,10 @@ def run(args: argparse.Namespace) -> int:
         exits = nodes.stop()
         if live is not None:
             live.stop()
-        executor.remove_node(supervisor.node)
-        supervisor.node.destroy_node()
-        rclpy.try_shutdown(context=context)
+        if code == EXIT_INTERRUPTED and pool is not None:
+            pool.shutdown(cancel_futures=True)
+            pool = None
+        _shutdown(executor, supervisor, context, None)
     wall = time.monotonic() - started
 
     final = supervisor.final or supervisor.latest
@@ -221,27 +369,73 @@ def run(args: argparse.Namespace) -> int:
     if code == EXIT_OK and recorder_code not in (0, None):
         code = EXIT_FAILED
         failure = f"the recorder exited with code {recorder_code}: the bag may be incomplete"
+    boundary = _boundary(vehicle, final, supervisor.inputs)
     bag = bag_file(out_dir)
     report_dir = None
-    if not args.no_report and bag.exists() and code != EXIT_INTERRUPTED:
-        from launchdiv_ros.report import write_bag_report
+    try:
+        if pool is not None and bag.exists() and code != EXIT_INTERRUPTED:
+            from launchdiv_ros.report import write_bag_report
 
-        try:
-            report_dir = write_bag_report(out_dir, out_dir / "report").markdown
-        except Exception as err:  # the verdict stands without its report: say why
-            print(f"launchdiv: run: report not written: {type(err).__name__}: {err}",
-                  file=sys.stderr)
+            try:
+                report_dir = write_bag_report(out_dir, out_dir / "report", pool=pool).markdown
+            except Exception as err:  # the verdict stands without its report: say why
+                print(f"launchdiv: run: report not written: {type(err).__name__}: {err}",
+                      file=sys.stderr)
+    finally:
+        if pool is not None:
+            pool.shutdown()
     document = _document(vehicle, final, out_dir, bag, wall, exits, failure, code)
+    document["sweep_id"] = None if final is None else final.sweep_id
+    document["stability_boundary"] = boundary
+    document["logs_dir"] = str(log_dir) if log_dir.is_dir() else None
     document["report"] = None if report_dir is None else str(report_dir)
     if args.json:
         print(json.dumps(document, indent=2))
     else:
         _print_report(vehicle, final, out_dir, bag, wall, failure)
+        if boundary is not None and boundary["lambda_N"] is not None:
+            print(f"exact stability boundary: λ = {boundary['lambda_N']:.1f} N "
+                  f"({boundary['kind']})")
+        if log_dir.is_dir():
+            print(f"logs: {log_dir}/")
         if report_dir is not None:
             print(f"report: {report_dir}")
     if failure and args.json:
         print(f"launchdiv: run: {failure.splitlines()[0]}", file=sys.stderr)
     return code
+
+
+def _shutdown(executor: Any, supervisor: Supervisor, context: Any, pool: Any) -> None:
+    import rclpy
+
+    executor.remove_node(supervisor.node)
+    supervisor.node.destroy_node()
+    rclpy.try_shutdown(context=context)
+    if pool is not None:
+        pool.shutdown(cancel_futures=True)
+
+
+def _boundary(vehicle: Any, final: messages.SweepVerdict | None,
+              inputs: dict[str, Any]) -> dict[str, Any] | None:
+    """``stability_boundary`` of ``launchdiv divergence --json`` (same keys), computed by the core
+    from the loads and modal basis the graph published (the ones its runs used), searched up to
+    BOUNDARY_SEARCH_FACTOR × max(λ swept, λ_ref) as pipeline.run_divergence does; None when
+    the graph published neither or no run was judged."""
+    from launchdiv_ros.core.pipeline import BOUNDARY_SEARCH_FACTOR
+    from launchdiv_ros.core.stability import stability_boundary
+
+    if final is None or not final.runs or len(inputs) < 3:
+        return None
+    ref = vehicle.reference
+    try:
+        loads = messages.loads_from_message(inputs[topics.LOADS], ref.diameter, ref.area,
+                                            vehicle.flight.mach)
+        basis = messages.basis_from_messages(inputs[topics.FREQUENCIES], inputs[topics.MODES])
+    except InputError:
+        return None
+    top = max([r.lambda_N for r in final.runs] + [float(vehicle.flight.reference_lambda)])
+    found = stability_boundary(basis, loads, BOUNDARY_SEARCH_FACTOR * top)
+    return {"lambda_N": _finite(found.lambda_N), "kind": found.kind}
 
 
 def _sample_path() -> str:

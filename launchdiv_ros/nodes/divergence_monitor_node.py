@@ -39,9 +39,10 @@ from launchdiv_ros.core.divergence import (
 )
 from launchdiv_ros.core.errors import InputError
 from launchdiv_ros.core.response import step_count
-from launchdiv_ros.nodes._base import BATCH_WAIT_S, DOUBLE, descriptor, run_node
+from launchdiv_ros.nodes._base import BATCH_WAIT_S, DOUBLE, STRING, descriptor, run_node
 
 NODE_NAME = "divergence_monitor_node"
+STALE_TIMEOUT_RANGE_S = (0.01, 3600.0)  # the stale_timeout descriptor's range, s
 # Samples of a run whose run info has not arrived yet are held (the two topics have no joint
 # order); beyond this many the oldest are dropped and counted.
 PENDING_LIMIT = 2 * topics.STATE_DEPTH
@@ -90,8 +91,15 @@ class DivergenceMonitorNode(Node):
             "stale_timeout",
             2.0,
             descriptor("wall time without samples after which a run is STALE, s", kind=DOUBLE,
-                       float_range=(0.01, 3600.0)),
+                       float_range=STALE_TIMEOUT_RANGE_S),
         )
+        # `launchdiv run` gives its sweeps' tag: runs of another graph in the same domain are
+        # not this monitor's (they would enter its λ_div); empty: every sweep is followed.
+        self.sweep_tag = str(self.declare_parameter(
+            "sweep_tag", "",
+            descriptor("follow only sweeps whose id contains this (empty: every sweep)",
+                       kind=STRING, read_only=True)).value)
+        self.foreign = 0  # run infos and samples of other sweeps, ignored
         self.sweep: SweepTracker | None = None
         self.runs: dict[str, RunTracker] = {}
         self._pending: dict[str, deque[messages.RawState]] = {}
@@ -137,6 +145,9 @@ class DivergenceMonitorNode(Node):
             criterion = OnlineSlopeCriterion(info.alpha0_rad, info.compare_time_s)
         except InputError as err:
             self._skip(topics.RUN_INFO, err)
+            return
+        if self.sweep_tag and self.sweep_tag not in info.sweep_id:
+            self.foreign += 1
             return
         if info.run_id in self.runs:
             return  # a transient-local repeat
@@ -196,6 +207,9 @@ class DivergenceMonitorNode(Node):
             return
         tracker = self.runs.get(state.run_id)
         if tracker is None:
+            if self.sweep_tag and self.sweep_tag not in state.run_id:
+                self.foreign += 1
+                return
             self._hold(state.run_id, state)
             return
         self._feed(tracker, state)

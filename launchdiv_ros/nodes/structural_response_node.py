@@ -25,6 +25,7 @@ import math
 import sys
 import threading
 import time
+import uuid
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from datetime import UTC, datetime
@@ -56,6 +57,13 @@ from launchdiv_ros.nodes._base import (
 )
 
 NODE_NAME = "structural_response_node"
+# Parameter ranges, N / deg / 1: the descriptors use them and ``launchdiv run`` checks its options
+# against the same numbers before it starts anything.
+ALPHA_DEG_RANGE = (-20.0, 20.0)
+REAL_TIME_FACTOR_RANGE = (0.0, 1000.0)
+# λ = q∞·A_ref: 1e9 N is q∞ = 10 MPa (Mach 10 at sea level) on 100 m², beyond any launcher; a λ
+# past it only overflows the response in floating point (the run would then stop mid-stream).
+LAMBDA_RANGE_N = (1e-6, 1e9)
 MAX_STEPS = 10_000_000
 # With real_time_factor 0 the publisher outruns its readers; every ACK_WINDOW samples it waits
 # until every reliable reader has acknowledged, so the keep-last history (STATE_DEPTH) never
@@ -93,6 +101,9 @@ def check_sweep_values(values: dict[str, Any]) -> None:
     for i, lam in enumerate(lambdas):
         if not math.isfinite(lam) or lam <= 0.0:
             raise InputError(f"lambda_values[{i}] = {lam:g}: must be finite and > 0 N")
+        if not LAMBDA_RANGE_N[0] <= lam <= LAMBDA_RANGE_N[1]:
+            raise InputError(f"lambda_values[{i}] = {lam:g}: must be in "
+                             f"[{LAMBDA_RANGE_N[0]:g}, {LAMBDA_RANGE_N[1]:g}] N")
     if len(set(lambdas)) != len(lambdas):
         raise InputError(f"lambda_values = {lambdas}: must not repeat a λ")
     if float(values["alpha_deg"]) == 0.0:
@@ -132,7 +143,7 @@ class StructuralResponseNode(Node):
                                 kind=DOUBLE_ARRAY))
         from_vehicle("alpha_deg", float(flight.alpha_deg),
                      descriptor("gust angle of attack α0, deg (non-zero)", kind=DOUBLE,
-                                float_range=(-20.0, 20.0)))
+                                float_range=ALPHA_DEG_RANGE))
         from_vehicle("time_step", float(analysis.time_step),
                      descriptor("Δt, s", kind=DOUBLE, float_range=(1e-7, 1.0)))
         from_vehicle("end_time", float(analysis.end_time),
@@ -148,7 +159,7 @@ class StructuralResponseNode(Node):
                            constraints="one of " + ", ".join(METHODS)))
         declare("real_time_factor", 0.0,
                 descriptor("0 = as fast as possible, 1 = wall-clock pace", kind=DOUBLE,
-                           float_range=(0.0, 1000.0)))
+                           float_range=REAL_TIME_FACTOR_RANGE))
         # issue 7: the paper's Fig. 5 α study, recorded with the run (one-run sweeps, run first)
         declare("alpha_study", False,
                 descriptor("also run the α study: one-run sweeps before the λ sweep", kind=BOOL))
@@ -156,6 +167,12 @@ class StructuralResponseNode(Node):
                      descriptor("α0 of the α-study runs, deg, each at the swept λ nearest "
                                 "reference_lambda (the sweep's own α0 and 0 are skipped)",
                                 kind=DOUBLE_ARRAY))
+        # Part of every sweep id: `launchdiv run` passes its own uuid4 so that its supervisor and
+        # monitor tell its sweeps from another graph's in the same domain; empty: one per node.
+        self.sweep_tag = str(declare(
+            "sweep_tag", "",
+            descriptor("suffix of every sweep id (empty: a uuid4 of this node)", kind=STRING,
+                       read_only=True)).value) or uuid.uuid4().hex
         declare("autostart", False,
                 descriptor("start a sweep as soon as the inputs are there", kind=BOOL))
         declare("wait_for_subscribers", 0,
@@ -297,7 +314,7 @@ class StructuralResponseNode(Node):
         self.sweeps_started += 1
         stamp = datetime.now(UTC).strftime("%H%M%S")
         plan = SweepPlan(
-            sweep_id=f"sweep{self.sweeps_started:02d}_{stamp}",
+            sweep_id=f"sweep{self.sweeps_started:02d}_{stamp}_{self.sweep_tag}",
             lambda_values=tuple(sorted(float(v) for v in values["lambda_values"])),
             alpha_deg=float(values["alpha_deg"]),
             time_step=float(values["time_step"]),
