@@ -231,3 +231,56 @@ def test_run_refuses_a_domain_where_a_launchdiv_graph_runs(tmp_path, capsys) -> 
             f"(divergence_monitor_node); set ROS_DOMAIN_ID or --domain-id") in err
     assert not (tmp_path / "bag").exists()
     assert waited < 10.0
+
+
+@pytest.mark.filterwarnings("ignore::DeprecationWarning")
+def test_figure_pool_starts_with_the_graph_and_serves_the_report(tmp_path, monkeypatch,
+                                                                 capsys) -> None:
+    # The report's matplotlib workers take ~1.5 s to warm up: they must do so while the graph
+    # runs, not after it. A stand-in graph records what had happened when it was started.
+    from launchdiv_ros import graph, report
+    from launchdiv_ros.cli import main as cli_main
+    from launchdiv_ros.cli import run as run_module
+
+    events: list[str] = []
+
+    class Pool:
+        def shutdown(self, *args, **kwargs) -> None:
+            events.append("pool shut down")
+
+    pool = Pool()
+    out = tmp_path / "bag"
+
+    class FakeGraph:
+        def __init__(self, parameters, env=None, *, log_dir) -> None:
+            self.log_dir = log_dir
+
+        def start(self) -> None:
+            events.append("graph started")
+            out.mkdir()
+            run_module.bag_file(out).write_bytes(b"")
+
+        def dead(self):
+            return [graph.NodeExit("panel_loads_node", 1)]
+
+        def log_tail(self, name, lines=15) -> str:
+            return ""
+
+        def stop(self, timeout=0.0):
+            events.append("graph stopped")
+            return {}
+
+    def write_bag_report(bag, out_dir, **kwargs):
+        given = kwargs.get("pool")
+        events.append("report on the early pool" if given is pool else "report, own pool")
+        raise RuntimeError("no report from an empty bag")
+
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(rh.DOMAIN_ID))
+    monkeypatch.setattr(report, "figure_pool", lambda *a, **k: events.append("pool") or pool)
+    monkeypatch.setattr(report, "write_bag_report", write_bag_report)
+    monkeypatch.setattr(graph, "ProcessGraph", FakeGraph)
+    monkeypatch.setattr(run_module, "another_graph", lambda *a, **k: [])
+    assert cli_main(["run", "--out", str(out), "--resolution", "coarse"]) == 1
+    assert "node panel_loads_node exited with code 1" in capsys.readouterr().err
+    assert events == ["pool", "graph started", "graph stopped", "report on the early pool",
+                      "pool shut down"]
