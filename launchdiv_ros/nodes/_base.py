@@ -35,6 +35,33 @@ SAMPLE_VEHICLE = "sample_vehicle.yaml"
 BATCH_WAIT_S = 0.005
 
 
+def drain_subscription(subscription: Any, consume: Callable[[Any, Any], None],
+                       limit: int) -> None:
+    """Take what is already queued on a raw subscription, then let the next batch queue up.
+
+    Called from the subscription's callback, after it has handled the message it was given:
+    ``consume(data, info)`` gets each further serialized message (bytes) and its message info,
+    up to ``limit``; a full ``limit`` means a backlog, so it returns to the executor at once,
+    else it sleeps BATCH_WAIT_S.
+    """
+    import time
+
+    handle, msg_type = subscription.handle, subscription.msg_type
+    try:
+        with handle:
+            take = handle.take_message
+            for _ in range(limit):
+                taken = take(msg_type, True)
+                if taken is None:
+                    break
+                consume(taken[0], taken[1])
+            else:
+                return  # a backlog: back to the executor at once, more is queued
+    except RuntimeError:
+        return  # the context is shutting down (SIGINT while draining a backlog)
+    time.sleep(BATCH_WAIT_S)
+
+
 def sample_vehicle_path() -> str:
     """The sample vehicle shipped with the package (launchdiv_ros/data/sample_vehicle.yaml)."""
     return str(importlib.resources.files("launchdiv_ros") / "data" / SAMPLE_VEHICLE)

@@ -39,7 +39,7 @@ from launchdiv_ros.core.divergence import (
 )
 from launchdiv_ros.core.errors import InputError
 from launchdiv_ros.core.response import step_count
-from launchdiv_ros.nodes._base import BATCH_WAIT_S, DOUBLE, STRING, descriptor, run_node
+from launchdiv_ros.nodes._base import DOUBLE, STRING, descriptor, drain_subscription, run_node
 
 NODE_NAME = "divergence_monitor_node"
 STALE_TIMEOUT_RANGE_S = (0.01, 3600.0)  # the stale_timeout descriptor's range, s
@@ -182,21 +182,8 @@ class DivergenceMonitorNode(Node):
         # what is already queued in the same callback (the 10 kHz stream needs it).
         take_state = self._take_state
         take_state(data)
-        subscription = self._state_subscription
-        handle, msg_type = subscription.handle, subscription.msg_type
-        try:
-            with handle:
-                take = handle.take_message
-                for _ in range(DRAIN_LIMIT):
-                    taken = take(msg_type, True)
-                    if taken is None:
-                        break
-                    take_state(taken[0])
-                else:
-                    return  # a backlog: back to the executor at once, more is queued
-        except RuntimeError:
-            return  # the context is shutting down (SIGINT while draining a backlog)
-        time.sleep(BATCH_WAIT_S)  # let the next batch queue up (see _base.BATCH_WAIT_S)
+        drain_subscription(self._state_subscription, lambda raw, _info: take_state(raw),
+                           DRAIN_LIMIT)
 
     def _take_state(self, data: bytes) -> None:
         self.received += 1

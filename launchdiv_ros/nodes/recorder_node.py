@@ -48,11 +48,11 @@ from rclpy.signals import SignalHandlerOptions  # noqa: E402
 from launchdiv_ros.bag import BagWriter, QosProfile  # noqa: E402
 from launchdiv_ros.core.errors import BagError, InputError  # noqa: E402
 from launchdiv_ros.nodes._base import (  # noqa: E402
-    BATCH_WAIT_S,
     DOUBLE,
     INTEGER,
     STRING,
     descriptor,
+    drain_subscription,
 )
 
 NODE_NAME = "recorder"
@@ -215,21 +215,8 @@ class RecorderNode(Node):
         def on_message(data: bytes, info: Any) -> None:
             record = self._record
             record(topic, data, info)
-            subscription = holder["subscription"]
-            handle, msg_type = subscription.handle, subscription.msg_type
-            try:
-                with handle:
-                    take = handle.take_message
-                    for _ in range(DRAIN_LIMIT):
-                        taken = take(msg_type, True)
-                        if taken is None:
-                            break
-                        record(topic, taken[0], taken[1])
-                    else:
-                        return  # a backlog: back to the executor at once, more is queued
-            except RuntimeError:
-                return  # the context is shutting down
-            time.sleep(BATCH_WAIT_S)  # let the next batch queue up (see _base.BATCH_WAIT_S)
+            drain_subscription(holder["subscription"],
+                               lambda raw, raw_info: record(topic, raw, raw_info), DRAIN_LIMIT)
 
         holder["subscription"] = self.create_subscription(
             msg_class, topic, on_message, qos, raw=True
