@@ -233,6 +233,77 @@ def test_run_refuses_a_domain_where_a_launchdiv_graph_runs(tmp_path, capsys) -> 
     assert waited < 10.0
 
 
+def test_another_graph_is_a_node_name_seen_more_often_than_this_run_started_it() -> None:
+    from launchdiv_ros import graph
+    from launchdiv_ros.cli.run import SUPERVISOR_NAME, foreign_graph_nodes, graph_node_names
+
+    recording = graph_node_names(graph.graph_parameters("v.yaml", "/tmp/x"))
+    assert set(recording.values()) == {1} and len(recording) == 7  # 5 computing + recorder + us
+    ours = list(recording)
+    assert foreign_graph_nodes([*ours, "talker", "talker"], recording) == []
+    assert foreign_graph_nodes(ours[:2], recording) == []  # ours not discovered yet: no conflict
+    assert foreign_graph_nodes([*ours, "structural_response_node", SUPERVISOR_NAME],
+                               recording) == [SUPERVISOR_NAME, "structural_response_node"]
+    unrecorded = graph_node_names(graph.graph_parameters("v.yaml", None))
+    assert unrecorded[graph.RECORDER[0]] == 0
+    assert foreign_graph_nodes([graph.RECORDER[0]], unrecorded) == [graph.RECORDER[0]]
+
+
+def _children_of(tmp_path: Path) -> list[str]:
+    """Command lines of live processes naming tmp_path (the graph's nodes, by --params-file)."""
+    found = []
+    for cmdline in Path("/proc").glob("[0-9]*/cmdline"):
+        try:
+            text = cmdline.read_bytes().replace(b"\0", b" ").decode(errors="replace")
+        except OSError:
+            continue
+        if str(tmp_path) in text and "launchdiv_ros.nodes." in text:
+            found.append(text)
+    return found
+
+
+# The graph starts at once and the domain is watched while it comes up: a refused run must stop
+# every node it started and take back the --out folder (new, or existing and empty) and runs/.
+@pytest.mark.parametrize(("foreign", "mode"), [
+    ("structural_response_node", "default_out"),  # a name ours has too: seen twice
+    ("launchdiv_run", "empty_out_single"),  # another `launchdiv run`'s supervisor
+], ids=["processes", "single"])
+@pytest.mark.filterwarnings("ignore::DeprecationWarning")
+def test_a_refused_run_stops_its_graph_and_leaves_no_out_dir(tmp_path, capsys, monkeypatch,
+                                                             foreign, mode) -> None:
+    import rclpy
+
+    from launchdiv_ros.cli import main as cli_main
+
+    monkeypatch.chdir(tmp_path)
+    out = tmp_path / "empty"
+    if mode == "default_out":
+        argv = ["run"]
+    else:
+        out.mkdir()
+        argv = ["run", "--out", str(out), "--single-process"]
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=rh.DOMAIN_ID)
+    other = rclpy.create_node(foreign, context=context)
+    try:
+        started = time.monotonic()
+        code = cli_main([*argv, "--resolution", "coarse", "--domain-id", str(rh.DOMAIN_ID)])
+        waited = time.monotonic() - started
+    finally:
+        other.destroy_node()
+        rclpy.try_shutdown(context=context)
+    assert code == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1, err
+    assert f"another launchdiv graph is running in ROS domain {rh.DOMAIN_ID} ({foreign})" in err
+    if mode == "default_out":
+        assert list(tmp_path.iterdir()) == []  # neither runs/ nor runs/<stamp>_<vehicle>/
+    else:
+        assert sorted(tmp_path.iterdir()) == [out] and list(out.iterdir()) == []
+    assert _children_of(tmp_path) == []
+    assert waited < 15.0
+
+
 @pytest.mark.filterwarnings("ignore::DeprecationWarning")
 def test_figure_pool_starts_with_the_graph_and_serves_the_report(tmp_path, monkeypatch,
                                                                  capsys) -> None:
@@ -279,7 +350,6 @@ def test_figure_pool_starts_with_the_graph_and_serves_the_report(tmp_path, monke
     monkeypatch.setattr(report, "figure_pool", lambda *a, **k: events.append("pool") or pool)
     monkeypatch.setattr(report, "write_bag_report", write_bag_report)
     monkeypatch.setattr(graph, "ProcessGraph", FakeGraph)
-    monkeypatch.setattr(run_module, "another_graph", lambda *a, **k: [])
     assert cli_main(["run", "--out", str(out), "--resolution", "coarse"]) == 1
     assert "node panel_loads_node exited with code 1" in capsys.readouterr().err
     assert events == ["pool", "graph started", "graph stopped", "report on the early pool",

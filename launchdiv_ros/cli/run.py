@@ -7,10 +7,12 @@ stale when the response stopped), stops the graph (the recorder last, so the bag
 prints the paper's Table 1, λ_div, the margin, the exact stability boundary and the bag path.
 
 Every option is checked (with the nodes' own ranges) before anything starts or is written. The run
-refuses to start when another launchdiv graph is already up in its ROS domain (``--domain-id``,
-default $ROS_DOMAIN_ID or 0, inherited by every node), and tags its sweeps with a uuid4 so its
-supervisor and monitor never take another graph's runs. <out>/ holds the bag, the nodes' logs
-(<out>/logs/<node>.log) and the report (<out>/report/).
+refuses a ROS domain (``--domain-id``, default $ROS_DOMAIN_ID or 0, inherited by every node) where
+another launchdiv graph is up: discovering one takes seconds, so the graph starts at once and the
+domain is watched while it comes up (:class:`GraphWatch`); on a conflict every node is stopped,
+the --out folder is taken back (nothing of the run remains) and the command exits 2. The sweeps
+are tagged with a uuid4 so its supervisor and monitor never take another graph's runs.
+<out>/ holds the bag, the nodes' logs (<out>/logs/<node>.log) and the report (<out>/report/).
 
 Exit codes: 0 the sweep completed; 1 a node died (named, with its exit code) or the sweep went
 stale; 2 bad input; 130 interrupted (Ctrl-C: the graph is stopped and the bag finished).
@@ -19,12 +21,15 @@ stale; 2 bad input; 130 interrupted (Ctrl-C: the graph is stopped and the bag fi
 from __future__ import annotations
 
 import argparse
+import contextlib
+import io
 import json
 import math
 import os
 import sys
 import time
 import uuid
+from collections.abc import Sequence
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
@@ -37,8 +42,9 @@ from launchdiv_ros.core.vehicle import load_vehicle
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
 SURFACE_WAIT_S = 30.0  # longest wait for /launchdiv/viz/surface after the verdict, s
 DOMAIN_ID_RANGE = (0, 232)  # the ROS 2 domain ids usable on Linux (DDS port arithmetic)
-# A graph already running in the domain is seen within this long (participant discovery plus the
-# ROS node-name exchange take well under a second on one host), s.
+# A graph already running in the domain is seen within this long after the supervisor joined
+# (measured ~1.6 s: participant discovery plus the ROS node-name exchange), s. The watch overlaps
+# the graph's own start-up, so it costs no wall time.
 DISCOVERY_WAIT_S = 3.0
 LOGS_DIR = "logs"  # <out>/logs/<node>.log
 
@@ -162,21 +168,55 @@ def _check_out(out_dir: Path) -> None:
                          f"new or empty directory")
 
 
-def another_graph(node: Any, executor: Any, since: float,
-                  wait_s: float = DISCOVERY_WAIT_S) -> list[str]:
-    """Names of launchdiv graph nodes other than ``node`` seen in its domain up to ``wait_s``
-    after ``since`` (time.monotonic() when ``node`` was created; returns at the first sighting;
-    [] when the domain is free)."""
-    ours = {spec[0] for spec in (*graph.COMPUTE_NODES, graph.RECORDER)}
-    end = since + wait_s
-    while True:
-        names = [name for name, _ in node.get_node_names_and_namespaces()]
-        # our own supervisor is in the list once; a second one is another `launchdiv run`
-        seen = sorted({n for n in names if n in ours}
-                      | ({SUPERVISOR_NAME} if names.count(SUPERVISOR_NAME) > 1 else set()))
-        if seen or time.monotonic() >= end:
-            return seen
-        executor.spin_once(timeout_sec=0.05)
+def graph_node_names(parameters: dict[str, dict[str, Any]]) -> dict[str, int]:
+    """How many times this run starts each launchdiv graph node name: the supervisor and the
+    nodes of ``parameters`` once each, every other launchdiv name zero times."""
+    names = {spec[0]: int(spec[0] in parameters) for spec in (*graph.COMPUTE_NODES, graph.RECORDER)}
+    names[SUPERVISOR_NAME] = 1
+    return names
+
+
+def foreign_graph_nodes(seen: Sequence[str], started: dict[str, int]) -> list[str]:
+    """The launchdiv graph node names listed in ``seen`` more often than this run started them
+    (``started``, from :func:`graph_node_names`), sorted; [] when the domain holds no other graph.
+
+    Node names are not unique across graphs: the ROS graph lists every node, so two
+    ``structural_response_node`` entries when this run started one mean another graph."""
+    return sorted(name for name, ours in started.items() if seen.count(name) > ours)
+
+
+class GraphWatch:
+    """Watches the ROS graph for another launchdiv graph while this run's own graph starts.
+
+    The watch lasts DISCOVERY_WAIT_S after the supervisor joined the domain (an existing graph
+    is discovered within it) and, past that, until every node this run started has been seen and
+    the first status of its own sweep has arrived: a foreign node of the same name as one of
+    ours not yet discovered counts once, so the watch must not end before ours are listed too.
+    Past the watch, a graph that starts later is that graph's to refuse, not this run's."""
+
+    def __init__(self, node: Any, started: dict[str, int], since: float,
+                 wait_s: float = DISCOVERY_WAIT_S) -> None:
+        self.node = node
+        self.started = started
+        self.end = since + wait_s
+        self.open = True
+        self._all_seen = False
+
+    def poll(self, own_status: bool, verdict: bool = False) -> list[str]:
+        """The foreign node names seen now ([] once the watch is over); ``own_status``: a status
+        of this run's sweep has arrived; ``verdict``: its final one (every node of this run was
+        up long before, so the watch ends at DISCOVERY_WAIT_S whatever has been listed)."""
+        if not self.open:
+            return []
+        names = [name for name, _ in self.node.get_node_names_and_namespaces()]
+        foreign = foreign_graph_nodes(names, self.started)
+        if foreign:
+            return foreign
+        self._all_seen = self._all_seen or all(
+            names.count(name) >= ours for name, ours in self.started.items())
+        if time.monotonic() >= self.end and (verdict or (self._all_seen and own_status)):
+            self.open = False
+        return []
 
 
 def default_out_dir(vehicle_name: str, root: str = "runs") -> Path:
@@ -259,7 +299,7 @@ def run(args: argparse.Namespace) -> int:
     from rclpy.signals import SignalHandlerOptions
 
     # The supervisor joins the domain first: discovering what already runs there takes the
-    # longest, so the checks below and the figure pool's start-up overlap it.
+    # longest, so the checks below, the figure pool's and the graph's start-up all overlap it.
     context = rclpy.Context()
     # Ctrl-C must reach this loop as KeyboardInterrupt, so rclpy installs no handler.
     rclpy.init(context=context, domain_id=domain_id,
@@ -291,14 +331,11 @@ def run(args: argparse.Namespace) -> int:
             from launchdiv_ros.report import figure_pool
 
             pool = figure_pool()
-        others = another_graph(supervisor.node, executor, started)
     except BaseException:
         _shutdown(executor, supervisor, context, pool)
         raise
-    if others:
-        _shutdown(executor, supervisor, context, pool)
-        raise InputError(f"another launchdiv graph is running in ROS domain {domain_id} "
-                         f"({', '.join(others)}); set ROS_DOMAIN_ID or --domain-id")
+    # What this run creates, so that a refusal (another graph found) can take it back.
+    created = [d for d in (out_dir.parent, out_dir) if not d.exists()]
     out_dir.parent.mkdir(exist_ok=True)  # only the default runs/ folder can be missing here
     log_dir = out_dir / LOGS_DIR
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
@@ -306,6 +343,8 @@ def run(args: argparse.Namespace) -> int:
         nodes: Any = graph.InProcessGraph(parameters, context, env, log_dir=log_dir)
     else:
         nodes = graph.ProcessGraph(parameters, env, log_dir=log_dir)
+    watch = GraphWatch(supervisor.node, graph_node_names(parameters), started)
+    others: list[str] = []
     code = EXIT_OK
     failure = ""
     from launchdiv_ros.progress import Progress, progress_enabled
@@ -321,8 +360,12 @@ def run(args: argparse.Namespace) -> int:
     try:
         nodes.start()
         deadline = started + args.timeout
-        while supervisor.final is None:
+        while supervisor.final is None or watch.open:
             executor.spin_once(timeout_sec=0.05)
+            others = watch.poll(own_status=supervisor.latest is not None,
+                                verdict=supervisor.final is not None)
+            if others:
+                break
             latest = supervisor.latest
             if latest is not None and topics.ALPHA_STUDY_TAG not in latest.sweep_id:
                 bar(latest.runs_done, max(latest.run_count, 1))
@@ -339,12 +382,14 @@ def run(args: argparse.Namespace) -> int:
                 failure = f"no final verdict within --timeout {args.timeout:g} s"
                 code = EXIT_FAILED
                 break
-        # The report draws Fig. 3 from the bag: give the viz node's panel solve time to land.
+        # The report draws Fig. 3 from the bag: give the viz node's panel solve time to land; the
+        # stability boundary needs the latched loads and modal basis (a verdict can come first).
         end = time.monotonic() + SURFACE_WAIT_S
-        while code == EXIT_OK and not supervisor.surface and time.monotonic() < end:
+        while code == EXIT_OK and not others and time.monotonic() < end and \
+                not (supervisor.surface and len(supervisor.inputs) == 3):
             executor.spin_once(timeout_sec=0.05)
         # The recorder must see the final status before it is stopped.
-        end = time.monotonic() + 0.3
+        end = time.monotonic() + (0.0 if others else 0.3)
         while time.monotonic() < end:
             executor.spin_once(timeout_sec=0.05)
     except KeyboardInterrupt:
@@ -352,13 +397,21 @@ def run(args: argparse.Namespace) -> int:
         failure = "interrupted"
     finally:
         bar.close()
-        exits = nodes.stop()
+        # A refused run's in-process recorder would report closing the bag taken back below.
+        with contextlib.redirect_stderr(io.StringIO()) if others else contextlib.nullcontext():
+            exits = nodes.stop()
         if live is not None:
             live.stop()
         if code == EXIT_INTERRUPTED and pool is not None:
             pool.shutdown(cancel_futures=True)
             pool = None
         _shutdown(executor, supervisor, context, None)
+    if others:
+        if pool is not None:
+            pool.shutdown(cancel_futures=True)
+        _take_back(out_dir, created)
+        raise InputError(f"another launchdiv graph is running in ROS domain {domain_id} "
+                         f"({', '.join(others)}); set ROS_DOMAIN_ID or --domain-id")
     wall = time.monotonic() - started
 
     final = supervisor.final or supervisor.latest
@@ -403,6 +456,22 @@ def run(args: argparse.Namespace) -> int:
     if failure and args.json:
         print(f"launchdiv: run: {failure.splitlines()[0]}", file=sys.stderr)
     return code
+
+
+def _take_back(out_dir: Path, created: list[Path]) -> None:
+    """Remove what a refused run wrote: ``out_dir``'s contents (it was new or empty), and the
+    folders of ``created`` (those that did not exist before the run), deepest first."""
+    import shutil
+
+    if out_dir.is_dir():
+        for entry in out_dir.iterdir():
+            if entry.is_dir() and not entry.is_symlink():
+                shutil.rmtree(entry)
+            else:
+                entry.unlink()
+    for folder in sorted(created, key=lambda d: len(d.parts), reverse=True):
+        if folder.is_dir() and not any(folder.iterdir()):
+            folder.rmdir()
 
 
 def _shutdown(executor: Any, supervisor: Supervisor, context: Any, pool: Any) -> None:
