@@ -1,6 +1,6 @@
 """Helpers of the test_bag_* tests: isolated DDS domains, subprocess nodes, synthetic runs.
 
-Every ROS test gets its own DDS domain (ROS_DOMAIN_ID in 161..230, derived from the pid and a
+Every ROS test gets its own DDS domain (ROS_DOMAIN_ID in 161..199, derived from the pid and a
 counter) with discovery limited to localhost, set in this process's rclpy context and in the
 environment of every subprocess it starts.
 """
@@ -32,12 +32,14 @@ from launchdiv_ros.core.divergence import (
 )
 
 DOMAIN_FIRST = 161
-DOMAIN_COUNT = 70  # 161..230
+# 161..199: test_foxglove owns 200..230, and a SIGKILLed node of one test lingers in its domain's
+# graph (until its lease expires), where the next `launchdiv run` would take it for a live graph.
+DOMAIN_COUNT = 39
 _counter = itertools.count()
 
 
 def unique_domain() -> int:
-    """A DDS domain id in 161..230, different for each call in this process."""
+    """A DDS domain id in 161..199, different for each call in this process."""
     return DOMAIN_FIRST + (os.getpid() * 13 + next(_counter)) % DOMAIN_COUNT
 
 
