@@ -19,7 +19,7 @@ import array
 import math
 import struct
 import sys
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -482,16 +482,25 @@ def _array_offsets(data: bytes) -> list[int]:
     pos = (pos + 3) & ~3
     count = u32(body, pos)[0]
     pos = _skip_strings(body, pos + 4, count, endian, size)
-    offsets = []
+    return [offset for offset, _ in _double_arrays(body, pos, wide, size, u32)]
+
+
+def _double_arrays(body: Any, pos: int, wide: int, size: int,
+                   u32: Callable[..., tuple[int, ...]]) -> list[tuple[int, int]]:
+    """(offset, count) of JointState's three float64 sequences (position, velocity, effort)
+    starting at ``pos`` in a CDR body; ``wide`` is the alignment of 8-byte primitives."""
+    arrays = []
     for _ in range(3):
         pos = (pos + 3) & ~3
         n = u32(body, pos)[0]
         pos += 4
         if n:
             pos = (pos + wide - 1) & ~(wide - 1)
-        offsets.append(pos)
+        if pos + 8 * n > size:
+            raise MalformedMessageError(f"{topics.STATE}: array of {n} doubles out of buffer")
+        arrays.append((pos, n))
         pos += 8 * n
-    return offsets
+    return arrays
 
 
 def state_time(msg: Any) -> float:
@@ -553,17 +562,7 @@ def parse_state_cdr(data: bytes) -> RawState:
         count = u32(body, pos)[0]
         pos += 4
         pos = _skip_strings(body, pos, count, endian, size)
-        arrays = []
-        for _ in range(3):
-            pos = (pos + 3) & ~3
-            n = u32(body, pos)[0]
-            pos += 4
-            if n:
-                pos = (pos + wide - 1) & ~(wide - 1)
-            if pos + 8 * n > size:
-                raise MalformedMessageError(f"{topics.STATE}: array of {n} doubles out of buffer")
-            arrays.append((pos, n))
-            pos += 8 * n
+        arrays = _double_arrays(body, pos, wide, size, u32)
     except struct.error as err:
         raise MalformedMessageError(f"{topics.STATE}: truncated CDR buffer ({err})") from None
     offset, n = arrays[2]
