@@ -7,7 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from launchdiv_ros.cli import main
+from launchdiv_ros import __version__
+from launchdiv_ros.cli import SUBCOMMANDS, main
 
 ROOT = Path(__file__).resolve().parent.parent
 SAMPLE = str(ROOT / "config" / "sample_vehicle.yaml")
@@ -56,3 +57,16 @@ def test_warning_above_ten_degrees_is_one_line(capsys: pytest.CaptureFixture[str
     err = [line for line in capsys.readouterr().err.splitlines() if line.strip()]
     assert err == ["launchdiv: warning: alpha_deg = 12: above 10°, outside the small-angle "
                    "range of the linear theory"]
+
+
+@pytest.mark.parametrize("command", SUBCOMMANDS)
+def test_every_subcommand_has_help(capsys: pytest.CaptureFixture[str], command: str) -> None:
+    assert main([command, "--help"]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith(f"usage: launchdiv {command}") and "--help" in out
+
+
+def test_version_and_no_command(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["--version"]) == 0
+    assert capsys.readouterr().out.strip() == f"launchdiv {__version__}"
+    assert main([]) == 2
