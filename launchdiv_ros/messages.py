@@ -460,8 +460,9 @@ class StateEncoder:
 
     def encode(self, t: float, deflection: Any, velocity: Any, local_incidence: Any) -> bytes:
         """The serialized JointState of one sample (t s, y m, ẏ m/s, α rad per station)."""
-        sec, nanosec = time_to_stamp(t)
-        self._stamp.pack_into(self._buffer, 4, sec, nanosec)
+        # time_to_stamp inlined (same rounding): a call less on a 10 kHz path
+        total = round(float(t) * 1e9)
+        self._stamp.pack_into(self._buffer, 4, total // 1_000_000_000, total % 1_000_000_000)
         position, speed, effort = self._views
         position[:] = deflection
         speed[:] = velocity
@@ -518,7 +519,7 @@ def state_incidence(msg: Any) -> FloatArray:
         )
     # One reduction instead of isfinite + all: a sum is finite only if every term is (for
     # incidences, whose sum cannot overflow).
-    if not math.isfinite(float(alpha.sum())):
+    if not math.isfinite(_add_reduce(alpha)):
         raise MalformedMessageError(f"{topics.STATE} effort: every value must be finite")
     return alpha
 
@@ -667,6 +668,9 @@ def _skip_strings(body: memoryview, pos: int, count: int, endian: str, size: int
     return pos
 
 
+_add_reduce = np.add.reduce  # ndarray.sum's Python-level wrapper costs as much as the sum
+
+
 def raw_state_incidence(state: RawState) -> FloatArray:
     """α_j (rad) of a RawState, checked like :func:`state_incidence`."""
     alpha = state.local_incidence
@@ -677,7 +681,7 @@ def raw_state_incidence(state: RawState) -> FloatArray:
         )
     # One reduction instead of isfinite + all: a sum is finite only if every term is (for
     # incidences, whose sum cannot overflow).
-    if not math.isfinite(float(alpha.sum())):
+    if not math.isfinite(_add_reduce(alpha)):
         raise MalformedMessageError(f"{topics.STATE} effort: every value must be finite")
     return alpha
 

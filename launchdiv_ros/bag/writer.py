@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 import os
+import struct
 import threading
 import time
 from collections.abc import Iterable
@@ -23,6 +24,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import yaml
+from mcap.opcode import Opcode
+from mcap.records import MessageIndex
 from mcap.writer import CompressionType, Writer
 
 from launchdiv_ros.bag import msgdefs
@@ -66,6 +69,78 @@ class _Span:
 
 
 RUN_LOGS_DIR = "logs"  # the one entry a bag directory may already hold
+
+# An MCAP Message record's header: opcode, record length, channel id, sequence, log and publish
+# time (little endian, unpadded), followed by the payload; the length counts the 22 bytes after
+# the 9-byte opcode+length prefix plus the payload.
+_MESSAGE_HEAD = struct.Struct("<BQHIQQ")
+
+
+class _ChunkAppender:
+    """Message records appended straight into the mcap Writer's open chunk.
+
+    ``Writer.add_message`` builds a Message object and writes it field by field through
+    Python-level helpers (~15 µs a message, half the recorder's bag cost at 10 kHz). This writes
+    the same bytes with one struct pack and keeps the same books as ``Writer.add_message`` and
+    its ChunkBuilder (file statistics, chunk time range, per-channel message index), then lets the
+    Writer close the chunk exactly as it would. It reaches into the Writer's private state, so
+    :meth:`attach` returns None unless every piece is where mcap 1.x keeps it; the writer then
+    uses ``add_message``.
+    """
+
+    def __init__(self, mcap: Writer) -> None:
+        self._chunk = mcap._Writer__chunk_builder  # type: ignore[attr-defined]
+        self._stats = mcap._Writer__statistics  # type: ignore[attr-defined]
+        self._chunk_size = int(mcap._Writer__chunk_size)  # type: ignore[attr-defined]
+        self._maybe_finalize = mcap._Writer__maybe_finalize_chunk  # type: ignore[attr-defined]
+
+    @classmethod
+    def attach(cls, mcap: Writer) -> _ChunkAppender | None:
+        try:
+            appender = cls(mcap)
+            chunk = appender._chunk
+            ok = (
+                chunk is not None
+                and hasattr(chunk.record_writer, "_buffer")
+                and isinstance(chunk.message_indices, dict)
+                and all(hasattr(chunk, a) for a in ("message_start_time", "message_end_time",
+                                                    "num_messages"))
+                and all(hasattr(appender._stats, a) for a in (
+                    "message_count", "message_start_time", "message_end_time",
+                    "channel_message_counts"))
+                and int(Opcode.MESSAGE) == 0x05
+            )
+        except (AttributeError, TypeError, ValueError):
+            return None
+        return appender if ok else None
+
+    def add(self, channel_id: int, log_time: int, data: bytes, publish_time: int,
+            sequence: int) -> None:
+        stats = self._stats
+        if stats.message_count == 0 or log_time < stats.message_start_time:
+            stats.message_start_time = log_time
+        if log_time > stats.message_end_time:
+            stats.message_end_time = log_time
+        stats.channel_message_counts[channel_id] += 1
+        stats.message_count += 1
+        chunk = self._chunk
+        if chunk.num_messages == 0 or log_time < chunk.message_start_time:
+            chunk.message_start_time = log_time
+        if log_time > chunk.message_end_time:
+            chunk.message_end_time = log_time
+        buffer = chunk.record_writer._buffer  # replaced each time a chunk closes
+        index = chunk.message_indices.get(channel_id)
+        if index is None:
+            index = chunk.message_indices[channel_id] = MessageIndex(
+                channel_id=channel_id, records=[])
+        offset = buffer.tell()
+        index.records.append((log_time, offset))
+        chunk.num_messages += 1
+        buffer.write(_MESSAGE_HEAD.pack(0x05, 22 + len(data), channel_id, sequence, log_time,
+                                        publish_time))
+        buffer.write(data)
+        if offset + 31 + len(data) > self._chunk_size:
+            self._maybe_finalize()
 
 
 class BagWriter:
@@ -115,6 +190,7 @@ class BagWriter:
             self._stream, chunk_size=chunk_size, compression=COMPRESSIONS[compression]
         )
         self._mcap.start(profile="ros2", library=f"launchdiv_ros rosbag2-compatible {ROS_DISTRO}")
+        self._appender = _ChunkAppender.attach(self._mcap)
         self._schemas: dict[str, int] = {}
         self._topics: dict[str, _Topic] = {}
         self._span = _Span()
@@ -181,20 +257,30 @@ class BagWriter:
     ) -> None:
         """Append one serialized message; log time = receive time, ns since the Unix epoch."""
         with self._lock:
-            self._check_open()
+            if self._closed:
+                self._check_open()
             entry = self._topics.get(topic)
             if entry is None:
                 raise BagError(f"topic = '{topic}': not declared with add_topic")
             log_time = int(log_time_ns)
-            self._mcap.add_message(
-                channel_id=entry.channel_id,
-                log_time=log_time,
-                data=bytes(data),
-                publish_time=int(publish_time_ns) if publish_time_ns else log_time,
-                sequence=sequence & 0xFFFFFFFF,
-            )
+            publish_time = int(publish_time_ns) if publish_time_ns else log_time
+            if type(data) is not bytes:
+                data = bytes(data)
+            sequence &= 0xFFFFFFFF
+            if self._appender is not None:
+                self._appender.add(entry.channel_id, log_time, data, publish_time, sequence)
+            else:
+                self._mcap.add_message(channel_id=entry.channel_id, log_time=log_time,
+                                       data=data, publish_time=publish_time, sequence=sequence)
             entry.message_count += 1
-            self._span.add(log_time)
+            span = self._span
+            if span.count == 0:
+                span.first_ns = span.last_ns = log_time
+            elif log_time < span.first_ns:  # type: ignore[operator]
+                span.first_ns = log_time
+            elif log_time > span.last_ns:  # type: ignore[operator]
+                span.last_ns = log_time
+            span.count += 1
             if time.monotonic() - self._last_flush >= self.flush_period_s:
                 self._flush_locked()
 

@@ -212,11 +212,12 @@ class RecorderNode(Node):
         qos = subscription_qos(offered, self.depth)
         holder: dict[str, Any] = {}
 
+        def record(data: bytes, info: Any) -> None:
+            self._record(topic, data, info)
+
         def on_message(data: bytes, info: Any) -> None:
-            record = self._record
-            record(topic, data, info)
-            drain_subscription(holder["subscription"],
-                               lambda raw, raw_info: record(topic, raw, raw_info), DRAIN_LIMIT)
+            record(data, info)
+            drain_subscription(holder["subscription"], record, DRAIN_LIMIT)
 
         holder["subscription"] = self.create_subscription(
             msg_class, topic, on_message, qos, raw=True
@@ -228,14 +229,15 @@ class RecorderNode(Node):
         )
 
     def _record(self, topic: str, data: bytes, info: Any) -> None:
-        received = int(info.get("received_timestamp") or 0) or time.time_ns()
+        # rclpy's message info is a dict of ints (0 when the middleware gives none)
+        get = info.get
         try:
             self.writer.write(
                 topic,
                 data,
-                log_time_ns=received,
-                publish_time_ns=int(info.get("source_timestamp") or 0),
-                sequence=int(info.get("publication_sequence_number") or 0),
+                get("received_timestamp") or time.time_ns(),
+                get("source_timestamp") or 0,
+                get("publication_sequence_number") or 0,
             )
         except BagError:
             if not self.writer.closed:
