@@ -55,3 +55,43 @@ def test_appender_output_is_byte_identical_to_add_message(tmp_path: Path) -> Non
     assert summary is not None and len(summary.chunk_indexes) > 2
     assert summary.statistics.message_start_time == min(m[2] for m in messages)
     assert summary.statistics.message_end_time == max(m[2] for m in messages)
+
+
+def _chunks(path: Path) -> list:
+    from mcap.records import Chunk
+    from mcap.stream_reader import StreamReader
+
+    with open(path, "rb") as f:
+        return [r for r in StreamReader(f, emit_chunks=True).records if isinstance(r, Chunk)]
+
+
+def test_zstd_chunks_use_the_bag_level_and_other_writers_keep_mcaps(tmp_path: Path) -> None:
+    import io
+
+    import zstandard
+    from mcap.writer import CompressionType, Writer
+
+    from launchdiv_ros.bag import writer as bag_writer
+
+    messages = _messages(600)
+    _write(tmp_path / "bag", True, messages)
+    chunks = _chunks(tmp_path / "bag" / "bag_0.mcap")
+    assert chunks and all(c.compression == "zstd" for c in chunks)
+    for chunk in chunks:
+        raw = zstandard.ZstdDecompressor().decompress(chunk.data)
+        assert len(raw) == chunk.uncompressed_size
+        assert chunk.data == zstandard.compress(raw, bag_writer.ZSTD_LEVEL)
+    assert bag_writer.ZSTD_LEVEL != 3  # else the next check could not tell the levels apart
+    # a Writer of someone else's in this process still gets zstandard's default level (3)
+    stream = io.BytesIO()
+    plain = Writer(stream, compression=CompressionType.ZSTD)
+    plain.start()
+    schema = plain.register_schema("s", "ros2msg", b"")
+    channel = plain.register_channel("/x", "cdr", schema)
+    for k, (_, data, t, _, _) in enumerate(messages[:200]):
+        plain.add_message(channel, t, data, t, k)
+    plain.finish()
+    (tmp_path / "plain.mcap").write_bytes(stream.getvalue())
+    for chunk in _chunks(tmp_path / "plain.mcap"):
+        raw = zstandard.ZstdDecompressor().decompress(chunk.data)
+        assert chunk.data == zstandard.compress(raw, 3)

@@ -19,11 +19,12 @@ import os
 import struct
 import threading
 import time
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import yaml
+from mcap import writer as mcap_writer
 from mcap.opcode import Opcode
 from mcap.records import MessageIndex
 from mcap.writer import CompressionType, Writer
@@ -70,6 +71,49 @@ class _Span:
 
 RUN_LOGS_DIR = "logs"  # the one entry a bag directory may already hold
 
+# zstd level of the bag's chunks. mcap's Writer always compresses at zstandard's default, 3; on
+# the 10 kHz state stream level 1 gives the same ratio (0.550 vs 0.550 of the CDR bytes, measured)
+# in half the time (~8.5 vs ~17 µs a message). Any level is plain zstd to a reader.
+ZSTD_LEVEL = 1
+_ZSTD_DEFAULT_LEVEL = 3  # zstandard.compress's own default, what mcap gets everywhere else
+
+
+class _ZstdWithLevel:
+    """Stands in for the ``zstandard`` module inside ``mcap.writer`` (its only use there is
+    ``zstandard.compress(chunk)``): a thread that has set a level through :meth:`level`, as
+    BagWriter does around its calls into its Writer, gets that level; any other caller (another
+    Writer in this process) gets zstandard's default, as before."""
+
+    def __init__(self, module: object) -> None:
+        self._module = module
+        self._local = threading.local()
+
+    def __getattr__(self, name: str) -> object:
+        return getattr(self._module, name)
+
+    def compress(self, data: bytes, level: int | None = None) -> bytes:
+        if level is None:
+            level = getattr(self._local, "level", None) or _ZSTD_DEFAULT_LEVEL
+        return self._module.compress(data, level)  # type: ignore[attr-defined]
+
+    def set_level(self, level: int | None) -> None:
+        self._local.level = level
+
+
+def _install_zstd_level() -> _ZstdWithLevel | None:
+    module = getattr(mcap_writer, "zstandard", None)
+    if isinstance(module, _ZstdWithLevel):
+        return module
+    if module is None or not callable(getattr(module, "compress", None)):
+        return None  # no zstd in mcap (it refuses compression="zstd" itself)
+    shim = _ZstdWithLevel(module)
+    mcap_writer.zstandard = shim
+    return shim
+
+
+_ZSTD = _install_zstd_level()
+
+
 # An MCAP Message record's header: opcode, record length, channel id, sequence, log and publish
 # time (little endian, unpadded), followed by the payload; the length counts the 22 bytes after
 # the 9-byte opcode+length prefix plus the payload.
@@ -88,16 +132,18 @@ class _ChunkAppender:
     uses ``add_message``.
     """
 
-    def __init__(self, mcap: Writer) -> None:
+    def __init__(self, mcap: Writer, around: Callable[..., None]) -> None:
         self._chunk = mcap._Writer__chunk_builder  # type: ignore[attr-defined]
         self._stats = mcap._Writer__statistics  # type: ignore[attr-defined]
         self._chunk_size = int(mcap._Writer__chunk_size)  # type: ignore[attr-defined]
-        self._maybe_finalize = mcap._Writer__maybe_finalize_chunk  # type: ignore[attr-defined]
+        finalize = mcap._Writer__maybe_finalize_chunk  # type: ignore[attr-defined]
+        self._maybe_finalize = lambda: around(finalize)  # the chunk is compressed in there
 
     @classmethod
-    def attach(cls, mcap: Writer) -> _ChunkAppender | None:
+    def attach(cls, mcap: Writer, around: Callable[..., None]) -> _ChunkAppender | None:
+        """``around(call)`` makes the call that may close (and compress) a chunk."""
         try:
-            appender = cls(mcap)
+            appender = cls(mcap, around)
             chunk = appender._chunk
             ok = (
                 chunk is not None
@@ -190,7 +236,8 @@ class BagWriter:
             self._stream, chunk_size=chunk_size, compression=COMPRESSIONS[compression]
         )
         self._mcap.start(profile="ros2", library=f"launchdiv_ros rosbag2-compatible {ROS_DISTRO}")
-        self._appender = _ChunkAppender.attach(self._mcap)
+        self._zstd_level = ZSTD_LEVEL if compression == "zstd" else None
+        self._appender = _ChunkAppender.attach(self._mcap, self._compressing)
         self._schemas: dict[str, int] = {}
         self._topics: dict[str, _Topic] = {}
         self._span = _Span()
@@ -270,8 +317,9 @@ class BagWriter:
             if self._appender is not None:
                 self._appender.add(entry.channel_id, log_time, data, publish_time, sequence)
             else:
-                self._mcap.add_message(channel_id=entry.channel_id, log_time=log_time,
-                                       data=data, publish_time=publish_time, sequence=sequence)
+                self._compressing(self._mcap.add_message, channel_id=entry.channel_id,
+                                  log_time=log_time, data=data, publish_time=publish_time,
+                                  sequence=sequence)
             entry.message_count += 1
             span = self._span
             if span.count == 0:
@@ -296,8 +344,19 @@ class BagWriter:
             if not self._closed and time.monotonic() - self._last_flush >= self.flush_period_s:
                 self._flush_locked()
 
+    def _compressing(self, call: Callable[..., object], *args: object, **kwargs: object) -> None:
+        """Make a Writer call that may end a chunk, with this bag's zstd level."""
+        if _ZSTD is None or self._zstd_level is None:
+            call(*args, **kwargs)
+            return
+        _ZSTD.set_level(self._zstd_level)
+        try:
+            call(*args, **kwargs)
+        finally:
+            _ZSTD.set_level(None)
+
     def _flush_locked(self) -> None:
-        self._mcap.flush()
+        self._compressing(self._mcap.flush)
         self._last_flush = time.monotonic()
         self._span.flushes += 1
 
@@ -377,7 +436,7 @@ class BagWriter:
                 return self.out_dir
             document = self.metadata()
             info = document["rosbag2_bagfile_information"]
-            self._mcap.flush()
+            self._compressing(self._mcap.flush)
             # rosbag2's MCAP plugin also embeds the metadata in the file itself.
             self._mcap.add_metadata(
                 "rosbag2",
@@ -386,7 +445,7 @@ class BagWriter:
                     "ros_distro": ROS_DISTRO,
                 },
             )
-            self._mcap.finish()
+            self._compressing(self._mcap.finish)
             self._stream.close()
             temporary = self.metadata_path.with_suffix(".yaml.tmp")
             temporary.write_text(yaml.safe_dump(document, sort_keys=False), encoding="utf-8")
