@@ -105,7 +105,7 @@ def synthetic_inputs(stations: int) -> tuple[StationLoads, messages.DecodedBasis
 
 
 def bench_stream(seconds: float, rate: float = 1.0, record: bool = True,
-                 compression: str = "zstd") -> None:
+                 compression: str = "lz4") -> None:
     rh.isolate_this_process()
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
@@ -206,8 +206,8 @@ def main() -> int:
     parser.add_argument("--real-time-factor", type=float, default=1.0,
                         help="stream pace (0: as fast as possible, with ack windows)")
     parser.add_argument("--no-record", action="store_true", help="stream without the recorder")
-    parser.add_argument("--compression", default="zstd", choices=("zstd", "lz4", "none"),
-                        help="the recorder's chunk compression (default zstd)")
+    parser.add_argument("--compression", default="lz4", choices=("lz4", "zstd", "none"),
+                        help="the recorder's chunk compression (default lz4)")
     args = parser.parse_args()
     if not args.skip_run:
         bench_run()

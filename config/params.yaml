@@ -57,4 +57,4 @@ recorder:
     out_dir: ""            # bag directory, must not exist (read-only); empty: rosbag2_<UTC>
     topic_prefix: /launchdiv
     flush_period_s: 0.5    # 0.05 … 1.0
-    compression: zstd      # zstd, lz4 or none (read-only)
+    compression: lz4       # lz4, zstd or none (read-only)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import random
 from pathlib import Path
 
+import pytest
 from mcap.reader import make_reader
 
 from launchdiv_ros.bag import BagWriter
@@ -25,8 +26,10 @@ def _messages(count: int) -> list[tuple[str, bytes, int, int | None, int]]:
     return out
 
 
-def _write(out: Path, fast: bool, messages: list) -> tuple[bytes, str]:
-    writer = BagWriter(out, "bag", chunk_size=64 * 1024, flush_period_s=1.0)
+def _write(out: Path, fast: bool, messages: list,
+           compression: str = "lz4") -> tuple[bytes, str]:
+    writer = BagWriter(out, "bag", chunk_size=64 * 1024, flush_period_s=1.0,
+                       compression=compression)
     assert (writer._appender is not None) is True  # mcap 1.x: the fast path is in use
     if not fast:
         writer._appender = None
@@ -65,33 +68,21 @@ def _chunks(path: Path) -> list:
         return [r for r in StreamReader(f, emit_chunks=True).records if isinstance(r, Chunk)]
 
 
-def test_zstd_chunks_use_the_bag_level_and_other_writers_keep_mcaps(tmp_path: Path) -> None:
-    import io
-
+@pytest.mark.parametrize("compression", ["lz4", "zstd"])
+def test_compressed_chunks_hold_the_appended_records(tmp_path: Path, compression: str) -> None:
+    """Both codecs: every chunk decompresses to its stated size, and mcap's reader gives back
+    every message, in order, from the appended records."""
+    import lz4.frame
     import zstandard
-    from mcap.writer import CompressionType, Writer
-
-    from launchdiv_ros.bag import writer as bag_writer
 
     messages = _messages(600)
-    _write(tmp_path / "bag", True, messages)
+    _write(tmp_path / "bag", True, messages, compression=compression)
     chunks = _chunks(tmp_path / "bag" / "bag_0.mcap")
-    assert chunks and all(c.compression == "zstd" for c in chunks)
+    assert chunks and all(c.compression == compression for c in chunks)
     for chunk in chunks:
-        raw = zstandard.ZstdDecompressor().decompress(chunk.data)
+        raw = (lz4.frame.decompress(chunk.data) if compression == "lz4"
+               else zstandard.ZstdDecompressor().decompress(chunk.data))
         assert len(raw) == chunk.uncompressed_size
-        assert chunk.data == zstandard.compress(raw, bag_writer.ZSTD_LEVEL)
-    assert bag_writer.ZSTD_LEVEL != 3  # else the next check could not tell the levels apart
-    # a Writer of someone else's in this process still gets zstandard's default level (3)
-    stream = io.BytesIO()
-    plain = Writer(stream, compression=CompressionType.ZSTD)
-    plain.start()
-    schema = plain.register_schema("s", "ros2msg", b"")
-    channel = plain.register_channel("/x", "cdr", schema)
-    for k, (_, data, t, _, _) in enumerate(messages[:200]):
-        plain.add_message(channel, t, data, t, k)
-    plain.finish()
-    (tmp_path / "plain.mcap").write_bytes(stream.getvalue())
-    for chunk in _chunks(tmp_path / "plain.mcap"):
-        raw = zstandard.ZstdDecompressor().decompress(chunk.data)
-        assert chunk.data == zstandard.compress(raw, 3)
+    with open(tmp_path / "bag" / "bag_0.mcap", "rb") as f:
+        read = [m.data for _, _, m in make_reader(f).iter_messages(log_time_order=False)]
+    assert read == [data for _, data, _, _, _ in messages]

@@ -145,7 +145,7 @@ def test_mcap_profile_channels_chunks_and_embedded_metadata(bag: Path) -> None:
         assert profiles[0]["history"] == "keep_last" and profiles[0]["depth"] == 1000
         assert state.metadata["topic_type_hash"] == type_hash("sensor_msgs/msg/JointState")
         assert state.metadata["topic_type_hash"].startswith("RIHS01_")
-        assert summary.chunk_indexes and all(c.compression == "zstd" for c in summary.chunk_indexes)
+        assert summary.chunk_indexes and all(c.compression == "lz4" for c in summary.chunk_indexes)
         (meta,) = list(reader.iter_metadata())
         assert meta.name == "rosbag2"
         embedded = yaml.safe_load(meta.metadata["serialized_metadata"])

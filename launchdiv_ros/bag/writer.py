@@ -19,12 +19,11 @@ import os
 import struct
 import threading
 import time
-from collections.abc import Callable, Iterable
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import yaml
-from mcap import writer as mcap_writer
 from mcap.opcode import Opcode
 from mcap.records import MessageIndex
 from mcap.writer import CompressionType, Writer
@@ -71,49 +70,6 @@ class _Span:
 
 RUN_LOGS_DIR = "logs"  # the one entry a bag directory may already hold
 
-# zstd level of the bag's chunks. mcap's Writer always compresses at zstandard's default, 3; on
-# the 10 kHz state stream level 1 gives the same ratio (0.550 vs 0.550 of the CDR bytes, measured)
-# in half the time (~8.5 vs ~17 µs a message). Any level is plain zstd to a reader.
-ZSTD_LEVEL = 1
-_ZSTD_DEFAULT_LEVEL = 3  # zstandard.compress's own default, what mcap gets everywhere else
-
-
-class _ZstdWithLevel:
-    """Stands in for the ``zstandard`` module inside ``mcap.writer`` (its only use there is
-    ``zstandard.compress(chunk)``): a thread that has set a level through :meth:`level`, as
-    BagWriter does around its calls into its Writer, gets that level; any other caller (another
-    Writer in this process) gets zstandard's default, as before."""
-
-    def __init__(self, module: object) -> None:
-        self._module = module
-        self._local = threading.local()
-
-    def __getattr__(self, name: str) -> object:
-        return getattr(self._module, name)
-
-    def compress(self, data: bytes, level: int | None = None) -> bytes:
-        if level is None:
-            level = getattr(self._local, "level", None) or _ZSTD_DEFAULT_LEVEL
-        return self._module.compress(data, level)  # type: ignore[attr-defined]
-
-    def set_level(self, level: int | None) -> None:
-        self._local.level = level
-
-
-def _install_zstd_level() -> _ZstdWithLevel | None:
-    module = getattr(mcap_writer, "zstandard", None)
-    if isinstance(module, _ZstdWithLevel):
-        return module
-    if module is None or not callable(getattr(module, "compress", None)):
-        return None  # no zstd in mcap (it refuses compression="zstd" itself)
-    shim = _ZstdWithLevel(module)
-    mcap_writer.zstandard = shim
-    return shim
-
-
-_ZSTD = _install_zstd_level()
-
-
 # An MCAP Message record's header: opcode, record length, channel id, sequence, log and publish
 # time (little endian, unpadded), followed by the payload; the length counts the 22 bytes after
 # the 9-byte opcode+length prefix plus the payload.
@@ -132,18 +88,17 @@ class _ChunkAppender:
     uses ``add_message``.
     """
 
-    def __init__(self, mcap: Writer, around: Callable[..., None]) -> None:
+    def __init__(self, mcap: Writer) -> None:
         self._chunk = mcap._Writer__chunk_builder  # type: ignore[attr-defined]
         self._stats = mcap._Writer__statistics  # type: ignore[attr-defined]
         self._chunk_size = int(mcap._Writer__chunk_size)  # type: ignore[attr-defined]
-        finalize = mcap._Writer__maybe_finalize_chunk  # type: ignore[attr-defined]
-        self._maybe_finalize = lambda: around(finalize)  # the chunk is compressed in there
+        self._maybe_finalize = mcap._Writer__maybe_finalize_chunk  # type: ignore[attr-defined]
 
     @classmethod
-    def attach(cls, mcap: Writer, around: Callable[..., None]) -> _ChunkAppender | None:
-        """``around(call)`` makes the call that may close (and compress) a chunk."""
+    def attach(cls, mcap: Writer) -> _ChunkAppender | None:
+        """The appender of ``mcap``'s open chunk, or None when mcap keeps it elsewhere."""
         try:
-            appender = cls(mcap, around)
+            appender = cls(mcap)
             chunk = appender._chunk
             ok = (
                 chunk is not None
@@ -197,7 +152,8 @@ class BagWriter:
             (rosbag2 refuses to overwrite).
         name: file stem, the file is ``<name>_0.mcap``; default the directory name.
         flush_period_s: longest time (s, in (0, 1]) between flushes while messages arrive.
-        compression: "zstd" (default), "lz4" or "none" (per chunk).
+        compression: "lz4" (default: the cheapest per message at 10 kHz, ~8 % larger than
+            zstd), "zstd" or "none" (per chunk).
         chunk_size: bytes of uncompressed records after which a chunk is closed early.
 
     Not a context for concurrent writers, but thread-safe: a lock serialises calls.
@@ -209,7 +165,7 @@ class BagWriter:
         name: str | None = None,
         *,
         flush_period_s: float = 0.5,
-        compression: str = "zstd",
+        compression: str = "lz4",
         chunk_size: int = 4 * 1024 * 1024,
     ) -> None:
         self.out_dir = Path(out_dir)
@@ -236,8 +192,7 @@ class BagWriter:
             self._stream, chunk_size=chunk_size, compression=COMPRESSIONS[compression]
         )
         self._mcap.start(profile="ros2", library=f"launchdiv_ros rosbag2-compatible {ROS_DISTRO}")
-        self._zstd_level = ZSTD_LEVEL if compression == "zstd" else None
-        self._appender = _ChunkAppender.attach(self._mcap, self._compressing)
+        self._appender = _ChunkAppender.attach(self._mcap)
         self._schemas: dict[str, int] = {}
         self._topics: dict[str, _Topic] = {}
         self._span = _Span()
@@ -317,9 +272,8 @@ class BagWriter:
             if self._appender is not None:
                 self._appender.add(entry.channel_id, log_time, data, publish_time, sequence)
             else:
-                self._compressing(self._mcap.add_message, channel_id=entry.channel_id,
-                                  log_time=log_time, data=data, publish_time=publish_time,
-                                  sequence=sequence)
+                self._mcap.add_message(channel_id=entry.channel_id, log_time=log_time,
+                                       data=data, publish_time=publish_time, sequence=sequence)
             entry.message_count += 1
             span = self._span
             if span.count == 0:
@@ -344,19 +298,8 @@ class BagWriter:
             if not self._closed and time.monotonic() - self._last_flush >= self.flush_period_s:
                 self._flush_locked()
 
-    def _compressing(self, call: Callable[..., object], *args: object, **kwargs: object) -> None:
-        """Make a Writer call that may end a chunk, with this bag's zstd level."""
-        if _ZSTD is None or self._zstd_level is None:
-            call(*args, **kwargs)
-            return
-        _ZSTD.set_level(self._zstd_level)
-        try:
-            call(*args, **kwargs)
-        finally:
-            _ZSTD.set_level(None)
-
     def _flush_locked(self) -> None:
-        self._compressing(self._mcap.flush)
+        self._mcap.flush()
         self._last_flush = time.monotonic()
         self._span.flushes += 1
 
@@ -436,7 +379,7 @@ class BagWriter:
                 return self.out_dir
             document = self.metadata()
             info = document["rosbag2_bagfile_information"]
-            self._compressing(self._mcap.flush)
+            self._mcap.flush()
             # rosbag2's MCAP plugin also embeds the metadata in the file itself.
             self._mcap.add_metadata(
                 "rosbag2",
@@ -445,7 +388,7 @@ class BagWriter:
                     "ros_distro": ROS_DISTRO,
                 },
             )
-            self._compressing(self._mcap.finish)
+            self._mcap.finish()
             self._stream.close()
             temporary = self.metadata_path.with_suffix(".yaml.tmp")
             temporary.write_text(yaml.safe_dump(document, sort_keys=False), encoding="utf-8")

@@ -17,7 +17,7 @@ Parameters (all with descriptors):
     flush_period_s (double, 0.05..1.0 s): longest time between flushes.
     discovery_period_s (double, 0.05..5.0 s): graph poll period.
     queue_depth (integer, 1..100000, read-only): keep-last depth of every subscription.
-    compression (string, read-only): zstd, lz4 or none.
+    compression (string, read-only): lz4 (default), zstd or none.
 """
 
 from __future__ import annotations
@@ -150,9 +150,9 @@ class RecorderNode(Node):
         )  # fmt: skip
         self.declare_parameter(
             "compression",
-            "zstd",
+            "lz4",
             descriptor("chunk compression", kind=STRING, read_only=True,
-                       constraints="one of zstd, lz4, none"),
+                       constraints="one of lz4, zstd, none"),
         )  # fmt: skip
         out_dir = self.get_parameter("out_dir").value or default_out_dir()
         name = self.get_parameter("name").value or None
