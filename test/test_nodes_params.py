@@ -21,9 +21,6 @@ from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 
 PARAMS = Path(__file__).resolve().parents[1] / "config" / "params.yaml"
-HAVE_AERO = importlib.util.find_spec("launchdiv_ros.core.aero") is not None and hasattr(
-    importlib.import_module("launchdiv_ros.core.aero"), "station_loads"
-)
 
 BUILTIN = {"use_sim_time", "start_type_description_service"}  # rclpy declares these
 SAMPLE = Path(__file__).resolve().parents[1] / "config" / "sample_vehicle.yaml"
@@ -73,8 +70,6 @@ def test_params_file_sets_and_covers_every_parameter() -> None:
                domain_id=rh.DOMAIN_ID)
     try:
         for name, (module, cls_name) in NODES.items():
-            if name in ("panel_loads_node", "viz_node") and not HAVE_AERO:
-                continue
             cls = getattr(importlib.import_module(module), cls_name)
             node = cls(context=context)
             try:
@@ -212,8 +207,6 @@ def test_unset_marker_set_at_runtime_is_refused_and_the_value_stays() -> None:
 
 
 def test_panel_loads_node_with_params_file_solves_at_the_vehicle_mach() -> None:
-    if not HAVE_AERO:
-        pytest.skip("core.aero.station_loads not available")
     from launchdiv_ros.nodes.panel_loads_node import PanelLoadsNode
 
     context = rclpy.Context()
@@ -230,6 +223,10 @@ def test_panel_loads_node_with_params_file_solves_at_the_vehicle_mach() -> None:
             (result,) = node.set_parameters([Parameter("mach", value=1.2)])
             assert not result.successful and "out of range" in result.reason.lower()
             assert node.loads.mach == 0.5
+            # refused by the solve itself (ResolveOnChange), with the solver's reason
+            (result,) = node.set_parameters([Parameter("resolution", value="ultra")])
+            assert not result.successful and "resolution = 'ultra'" in result.reason
+            assert node.get_parameter("resolution").value == "coarse"
         finally:
             node.destroy_node()
     finally:

@@ -13,6 +13,7 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 from launchdiv_ros import rosenv
+from launchdiv_ros.core.errors import InputError
 
 rosenv.prepare()
 
@@ -22,6 +23,7 @@ from rcl_interfaces.msg import (  # noqa: E402
     IntegerRange,
     ParameterDescriptor,
     ParameterType,
+    SetParametersResult,
 )
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
@@ -196,3 +198,37 @@ def declare_from_vehicle(node: Node, name: str, vehicle_value: Any,
     shown = value if isinstance(value, (bool, int, float, str)) else list(value)
     node.get_logger().info(f"{name} = {shown} (from {source})")
     return value
+
+
+class ResolveOnChange:
+    """Re-solve a node's published result when some of its parameters change.
+
+    The solve runs in the set-parameters callback, before the change is accepted, so a value the
+    solver refuses (an InputError) is refused with its reason and the node keeps its result;
+    once the parameters are set, ``commit(result)`` takes and publishes the new one.
+    ``solve(wanted)`` gets the changed parameters by name.
+    """
+
+    def __init__(self, node: Node, names: set[str], solve: Callable[[dict[str, Any]], Any],
+                 commit: Callable[[Any], None]) -> None:
+        self._names, self._solve, self._commit = names, solve, commit
+        self._pending: Any = None
+        node.add_on_set_parameters_callback(self._validate)
+        node.add_post_set_parameters_callback(self._apply)
+
+    def _validate(self, parameters: Sequence[Any]) -> SetParametersResult:
+        wanted = {p.name: p.value for p in parameters if p.name in self._names}
+        if not wanted:
+            return SetParametersResult(successful=True)
+        try:
+            self._pending = self._solve(wanted)
+        except InputError as err:
+            self._pending = None
+            return SetParametersResult(successful=False, reason=str(err))
+        return SetParametersResult(successful=True)
+
+    def _apply(self, parameters: Sequence[Any]) -> None:
+        if self._pending is not None:
+            result, self._pending = self._pending, None
+            self._commit(result)
+

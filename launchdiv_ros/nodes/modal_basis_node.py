@@ -14,17 +14,16 @@ import sys
 from collections.abc import Sequence
 from typing import Any
 
-from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray
 
 from launchdiv_ros import messages, topics
 from launchdiv_ros.aux_messages import structure_to_message
-from launchdiv_ros.core.errors import InputError
 from launchdiv_ros.core.vehicle import load_vehicle
 from launchdiv_ros.nodes._base import (
     INTEGER,
     STRING,
+    ResolveOnChange,
     declare_from_vehicle,
     descriptor,
     run_node,
@@ -66,9 +65,10 @@ class ModalBasisNode(Node):
         self.structure_publisher = self.create_publisher(
             Float64MultiArray, topics.STRUCTURE, topics.qos_profile(topics.STRUCTURE))
         self.basis = solve_basis(self.vehicle.structure, count)
-        self._pending: Any = None
-        self.add_on_set_parameters_callback(self._validate)
-        self.add_post_set_parameters_callback(self._apply)
+        ResolveOnChange(
+            self, {"mode_count"},
+            lambda wanted: solve_basis(self.vehicle.structure, int(wanted["mode_count"])),
+            self._commit)
         self.publish()
 
     def publish(self) -> None:
@@ -83,21 +83,9 @@ class ModalBasisNode(Node):
             + " rad/s"
         )
 
-    def _validate(self, parameters: Sequence[Any]) -> SetParametersResult:
-        for parameter in parameters:
-            if parameter.name != "mode_count":
-                continue
-            try:
-                self._pending = solve_basis(self.vehicle.structure, int(parameter.value))
-            except InputError as err:
-                self._pending = None
-                return SetParametersResult(successful=False, reason=str(err))
-        return SetParametersResult(successful=True)
-
-    def _apply(self, parameters: Sequence[Any]) -> None:
-        if self._pending is not None:
-            self.basis, self._pending = self._pending, None
-            self.publish()
+    def _commit(self, basis: Any) -> None:
+        self.basis = basis
+        self.publish()
 
 
 def main(args: Sequence[str] | None = None) -> int:

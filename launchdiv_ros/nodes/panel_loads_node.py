@@ -15,16 +15,17 @@ import sys
 from collections.abc import Sequence
 from typing import Any
 
-from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray
 
 from launchdiv_ros import messages, topics
 from launchdiv_ros.core.errors import InputError
+from launchdiv_ros.core.loads import StationLoads
 from launchdiv_ros.core.vehicle import load_vehicle
 from launchdiv_ros.nodes._base import (
     DOUBLE,
     STRING,
+    ResolveOnChange,
     declare_from_vehicle,
     descriptor,
     run_node,
@@ -80,9 +81,7 @@ class PanelLoadsNode(Node):
             Float64MultiArray, topics.LOADS, topics.qos_profile(topics.LOADS)
         )
         self.loads = solve_loads(self.vehicle, mach, resolution)
-        self._pending: Any = None
-        self.add_on_set_parameters_callback(self._validate)
-        self.add_post_set_parameters_callback(self._apply)
+        ResolveOnChange(self, {"mach", "resolution"}, self._solve, self._commit)
         self.publish()
 
     def _check_resolution(self, resolution: str) -> None:
@@ -100,25 +99,17 @@ class PanelLoadsNode(Node):
             f"x_cp = {self.loads.x_cp:.4f} m"
         )
 
-    def _validate(self, parameters: Sequence[Any]) -> SetParametersResult:
-        # Solve here, before accepting: a Mach number the solver refuses is refused with its reason.
-        wanted = {p.name: p.value for p in parameters}
-        if not {"mach", "resolution"} & wanted.keys():
-            return SetParametersResult(successful=True)
+    def _solve(self, wanted: dict[str, Any]) -> StationLoads:
+        # Solved before the change is accepted: a Mach number the solver refuses is refused with
+        # its reason.
         mach = float(wanted.get("mach", self.get_parameter("mach").value))
         resolution = str(wanted.get("resolution", self.get_parameter("resolution").value))
-        try:
-            self._check_resolution(resolution)
-            self._pending = solve_loads(self.vehicle, mach, resolution)
-        except InputError as err:
-            self._pending = None
-            return SetParametersResult(successful=False, reason=str(err))
-        return SetParametersResult(successful=True)
+        self._check_resolution(resolution)
+        return solve_loads(self.vehicle, mach, resolution)
 
-    def _apply(self, parameters: Sequence[Any]) -> None:
-        if self._pending is not None:
-            self.loads, self._pending = self._pending, None
-            self.publish()
+    def _commit(self, loads: StationLoads) -> None:
+        self.loads = loads
+        self.publish()
 
 
 def main(args: Sequence[str] | None = None) -> int:
