@@ -24,6 +24,7 @@ from launchdiv_ros import rosenv, topics
 
 rosenv.prepare()
 
+import websockets  # noqa: E402  (a test dependency, setup.py extras "test")
 from builtin_interfaces.msg import Time  # noqa: E402
 from mcap.records import Schema  # noqa: E402
 from mcap_ros2.decoder import DecoderFactory  # noqa: E402
@@ -38,8 +39,6 @@ from launchdiv_ros.foxglove_bridge import (  # noqa: E402
     iter_bag,
     stream_bag,
 )
-
-websockets = pytest.importorskip("websockets")
 
 
 def _state(t: float, run_id: str, n: int = 4) -> JointState:
