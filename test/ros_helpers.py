@@ -7,6 +7,7 @@ concurrent test runs and other machines never see each other's topics.
 
 from __future__ import annotations
 
+import itertools
 import math
 import os
 import subprocess
@@ -22,6 +23,19 @@ from launchdiv_ros.core.loads import StationLoads
 from launchdiv_ros.messages import DecodedBasis
 
 DOMAIN_ID = 101 + os.getpid() % 60
+_FRESH = itertools.count(1)
+
+
+def fresh_domain() -> int:
+    """Another domain in 101..160, new at each call in this process and never DOMAIN_ID.
+
+    For tests that start a whole graph: a node killed by one test stays listed in its domain
+    until its lease expires, and the next `launchdiv run` there would refuse to start.
+    """
+    while True:
+        domain = 101 + (os.getpid() * 7 + next(_FRESH)) % 60
+        if domain != DOMAIN_ID:
+            return domain
 
 # A 4-station synthetic vehicle (unit masses, J = 0): the rigid translation and pitch modes
 # (mass-normalised) and one elastic shape orthogonal to both; tail-heavy load slopes, so the
@@ -31,11 +45,12 @@ SYN_LAMBDAS = (1.0e4, 3.0e4, 1.0e5)
 SYN_ALPHA_DEG = 5.0
 
 
-def isolated_env() -> dict[str, str]:
-    """os.environ with the ROS run-time settings and this process's isolated DDS domain."""
+def isolated_env(domain: int | None = None) -> dict[str, str]:
+    """os.environ with the ROS run-time settings and an isolated DDS domain (default: this
+    process's DOMAIN_ID)."""
     rosenv.prepare()
     env = dict(os.environ)
-    env["ROS_DOMAIN_ID"] = str(DOMAIN_ID)
+    env["ROS_DOMAIN_ID"] = str(DOMAIN_ID if domain is None else domain)
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     env.pop("ROS_LOCALHOST_ONLY", None)
     env["PYTHONUNBUFFERED"] = "1"

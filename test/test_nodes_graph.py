@@ -52,10 +52,11 @@ def offline() -> dict:
                          ids=["processes", "single"])
 def test_run_verdicts_equal_launchdiv_divergence(tmp_path, offline, mode, lambdas) -> None:
     out = tmp_path / "bag"
-    env = rh.isolated_env()
+    domain = rh.fresh_domain()
+    env = rh.isolated_env(domain)
     if not mode:
         del env["ROS_DOMAIN_ID"]
-        mode = ["--domain-id", str(rh.DOMAIN_ID)]
+        mode = ["--domain-id", str(domain)]
     temporary = set(Path(tempfile.gettempdir()).glob("launchdiv_run_*"))
     proc = subprocess.run(
         launchdiv("run", str(SAMPLE), "--out", str(out), "--json", "--lambda", *lambdas,
@@ -109,7 +110,8 @@ def _start_slow_run(out: Path) -> subprocess.Popen:
     return subprocess.Popen(
         launchdiv("run", str(SAMPLE), "--out", str(out), "--lambda", *LAMBDAS,
                   "--real-time-factor", "0.01", "--stale-timeout", "0.5", *COMMON),
-        env=rh.isolated_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        env=rh.isolated_env(rh.fresh_domain()), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+        text=True,
     )  # fmt: skip
 
 
