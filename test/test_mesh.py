@@ -458,3 +458,11 @@ def test_fin_root_over_a_boattail_shoulder_and_on_a_closed_tail() -> None:
     assert_mirror(mesh)
     assert len(mesh.wake_edges) == 3 * COARSE.spanwise
     assert np.all(mesh.component[mesh.wake_upper] >= FIN)
+
+
+def test_resolution_presets_list_is_what_preset_accepts(sample_geometry: Geometry) -> None:
+    from launchdiv_ros.core.aero.mesh import RESOLUTION_PRESETS
+
+    panels = [mesh_vehicle(sample_geometry, Resolution.preset(n)).panel_count
+              for n in RESOLUTION_PRESETS]
+    assert panels == sorted(panels) and len(set(panels)) == 3  # coarsest first

@@ -15,9 +15,8 @@ from launchdiv_ros.cli.common import (
     output_png,
     print_json,
 )
+from launchdiv_ros.core.aero.mesh import RESOLUTION_PRESETS as RESOLUTIONS
 from launchdiv_ros.core.errors import InputError
-
-RESOLUTIONS = ("coarse", "default", "fine")
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:

@@ -34,17 +34,13 @@ from launchdiv_ros.nodes._base import (
 
 NODE_NAME = "panel_loads_node"
 MACH_RANGE = (0.0, 0.99)
-DEFAULT_RESOLUTIONS = ("coarse", "default", "fine")
 
 
 def resolutions() -> tuple[str, ...]:
-    """Mesh resolutions the panel solver accepts (its own list when it publishes one)."""
-    from launchdiv_ros.core import aero
+    """Mesh resolutions the panel solver accepts."""
+    from launchdiv_ros.core.aero.mesh import RESOLUTION_PRESETS
 
-    names = getattr(aero, "RESOLUTIONS", None)
-    if isinstance(names, dict):
-        return tuple(names)
-    return tuple(names) if names else DEFAULT_RESOLUTIONS
+    return RESOLUTION_PRESETS
 
 
 def solve_loads(vehicle: Any, mach: float, resolution: str) -> Any:

@@ -33,6 +33,7 @@ from std_msgs.msg import Float64MultiArray
 from visualization_msgs.msg import MarkerArray
 
 from launchdiv_ros import messages, topics, viz
+from launchdiv_ros.core.aero.mesh import RESOLUTION_PRESETS as RESOLUTIONS
 from launchdiv_ros.core.errors import InputError
 from launchdiv_ros.core.vehicle import load_vehicle
 from launchdiv_ros.nodes._base import (
@@ -47,7 +48,6 @@ from launchdiv_ros.nodes._base import (
 )
 
 NODE_NAME = "viz_node"
-RESOLUTIONS = ("coarse", "default", "fine")
 
 
 def surface_message(vehicle: Any, resolution: str, mach: float, alpha_deg: float) -> Any:

@@ -57,6 +57,11 @@ _MAX_TIP_THICKNESS_RATIO = 0.10
 # resolution
 
 
+#: The names Resolution.preset accepts, coarsest first: every CLI option and node parameter uses
+#: this list.
+RESOLUTION_PRESETS = ("coarse", "default", "fine")
+
+
 @dataclass(frozen=True)
 class Resolution:
     """Mesh resolution, as interval counts.
