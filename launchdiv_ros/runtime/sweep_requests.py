@@ -207,21 +207,25 @@ class ResponseNodeRequests:
             raise SweepRefusedError(f"service {service}: no answer within {timeout:g} s")
         return future.result()
 
-    def get_parameters(self, names: Sequence[str]) -> dict[str, NodeParameter]:
-        """The node's current values of ``names`` (a name it does not declare is left out)."""
+    def get_parameters(self, names: Sequence[str], *,
+                       timeout_s: float | None = None) -> dict[str, NodeParameter]:
+        """The node's current values of ``names`` (a name it does not declare is left out);
+        ``timeout_s``: this call's bound (default the instance's)."""
         from rcl_interfaces.msg import ParameterType
         from rcl_interfaces.srv import GetParameters
 
-        answer = self.call(self._get, GetParameters.Request(names=list(names)))
+        answer = self.call(self._get, GetParameters.Request(names=list(names)), timeout_s)
         return {name: NodeParameter(name, int(value.type), python_value(value))
                 for name, value in zip(names, answer.values, strict=True)
                 if value.type != ParameterType.PARAMETER_NOT_SET}
 
     def set_parameters(self, values: Mapping[str, Any], *, atomic: bool = False,
-                       types: Mapping[str, int] | None = None) -> list[SetResult]:
+                       types: Mapping[str, int] | None = None,
+                       timeout_s: float | None = None) -> list[SetResult]:
         """Set ``values`` (name → value; ``types``: the node's type of each, see
         :func:`parameter_message`); one result per parameter. ``atomic``: all or none (one
-        refusal leaves every value as it was, and each result carries that reason)."""
+        refusal leaves every value as it was, and each result carries that reason).
+        ``timeout_s``: this call's bound (default the instance's)."""
         from rcl_interfaces.srv import SetParameters, SetParametersAtomically
 
         kinds = types or {}
@@ -229,11 +233,11 @@ class ResponseNodeRequests:
                       for name, value in values.items()]
         if atomic:
             answer = self.call(self._set_atomically,
-                               SetParametersAtomically.Request(parameters=parameters))
+                               SetParametersAtomically.Request(parameters=parameters), timeout_s)
             result = answer.result
             return [SetResult(name, value, bool(result.successful), str(result.reason))
                     for name, value in values.items()]
-        answer = self.call(self._set, SetParameters.Request(parameters=parameters))
+        answer = self.call(self._set, SetParameters.Request(parameters=parameters), timeout_s)
         return [SetResult(name, value, bool(result.successful), str(result.reason))
                 for (name, value), result in zip(values.items(), answer.results, strict=True)]
 
