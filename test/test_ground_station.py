@@ -242,12 +242,22 @@ def test_a_ground_station_starts_a_sweep_and_edits_parameters(tmp_path: Path) ->
             assert answer[param("lambda_values")]["value"] == [30000.0, 45000.0]
             assert (await client.get([param("lambda_values")], "read-lambda"))[
                 param("lambda_values")]["value"] == [30000.0, 45000.0]
-            # a change made over ROS by someone else reaches a subscribed client
-            graph.client.set_parameters(real_time_factor=0.01)  # the sweep below: ~4 s
+            # the SDK sends a set's answer to the clients subscribed to it as an update
             await client.until(lambda: any(
-                p["name"] == param("real_time_factor") and p["value"] == 0.01
+                p["name"] == param("lambda_values") and p["value"] == [30000.0, 45000.0]
                 for o in client.ops if o["op"] == "parameterValues" and "id" not in o
-                for p in o["parameters"]), 10.0, "the real_time_factor update")
+                for p in o["parameters"]), 10.0, "the lambda_values update")
+            # a change made over ROS by someone else, while clients subscribe and leave (the
+            # SDK's parameter-subscription lock held): the bridge goes on, the next read has it
+            churn = [{"op": op, "parameterNames": [param("real_time_factor"), f"/churn{k}"]}
+                     for k in range(100)
+                     for op in ("subscribeParameterUpdates", "unsubscribeParameterUpdates")]
+            for k, factor in enumerate((0.03, 0.02, 0.01)):  # the last: the sweep below, ~4 s
+                for doc in churn[k::3]:
+                    await ws.send(json.dumps(doc))
+                graph.client.set_parameters(real_time_factor=factor)
+            assert (await client.get([param("real_time_factor")], "read-factor"))[
+                param("real_time_factor")]["value"] == 0.01
 
             # -- refused sets: the unchanged value, and the node's reason as a status --------
             answer = await client.set({param("alpha_deg"): 0}, "set-alpha-zero")
@@ -356,12 +366,12 @@ def test_launchdiv_run_serves_its_parameters_and_refuses_a_second_sweep(tmp_path
 
 @pytest.mark.ros
 def test_a_bridge_without_a_graph_answers_within_its_bound() -> None:
-    """`launchdiv bridge` where no graph runs: a client's parameter read answers at once (empty),
-    a start answers, accepted false, naming the service it could not reach, after the bridge's
-    bound and not later."""
+    """`launchdiv bridge` where no graph runs: a client's parameter read and set answer at once
+    (empty), a start answers, accepted false, naming the service it could not reach, after the
+    bridge's bound and not later."""
     from test_foxglove import _port_from, _start_cli
 
-    from launchdiv_ros.runtime.foxglove.ground_station import CALL_TIMEOUT_S
+    from launchdiv_ros.runtime.foxglove.ground_station import CALL_TIMEOUT_S, PARAMETER_TIMEOUT_S
 
     process, lines = _start_cli("bridge", "--foxglove", "0", "--namespace", "/nobody")
 
@@ -371,7 +381,12 @@ def test_a_bridge_without_a_graph_answers_within_its_bound() -> None:
             client = GroundStationClient(ws)
             begun = time.monotonic()
             values = await client.get([], "empty")
+            # a set holds the SDK's connection thread: answered empty at once, and said why
+            values.update(await client.set({param("alpha_deg"): 5}, "set-nobody"))
             read = time.monotonic() - begun
+            await client.until(lambda: [m for m in client.statuses() if
+                                        "no /nobody/structural_response_node answers" in m],
+                               10.0, "the no-node status")
             begun = time.monotonic()
             answer = await client.call(b'{"alpha_deg": 5}')
             return read, values, time.monotonic() - begun, answer
@@ -381,7 +396,7 @@ def test_a_bridge_without_a_graph_answers_within_its_bound() -> None:
     finally:
         process.terminate()
         process.wait(timeout=30)
-    assert values == {} and read < CALL_TIMEOUT_S
+    assert values == {} and read < PARAMETER_TIMEOUT_S
     assert kind == "reply" and answer["accepted"] is False
     # the first call of a start with values reads them: the node's get_parameters
     assert answer["reason"] == (f"service /nobody/structural_response_node/get_parameters: "
@@ -408,6 +423,20 @@ def test_start_requests_are_read_by_the_rule() -> None:
     assert ros_name(param("alpha_deg")) == "alpha_deg"
     assert ros_name(param("autostart")) is None  # not served
     assert ros_name("/station/structural_response_node.alpha_deg") is None
+
+
+def test_nothing_publishes_parameter_values_from_python() -> None:
+    """The SDK calls the listener holding its parameter-subscription lock, and
+    publish_parameter_values, called from Python, waits for that lock holding the GIL: one such
+    call while a client subscribes or leaves stops the whole bridge. So no module calls it."""
+    import ast
+
+    calls = []
+    for path in sorted((ROOT / "launchdiv_ros").rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
+            if isinstance(node, ast.Attribute) and node.attr == "publish_parameter_values":
+                calls.append(f"{path.relative_to(ROOT)}:{node.lineno}")
+    assert not calls, calls
 
 
 def test_the_sdk_server_speaks_only_foxglove_sdk_v1() -> None:

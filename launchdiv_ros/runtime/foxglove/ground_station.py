@@ -11,14 +11,24 @@ Over the WebSocket (docs/interfaces.md, "The ground station over the bridge"):
   error reply (the protocol's service call failure) naming the field, the value and the rule;
 - the response node's sweep parameters as Foxglove parameters ``/structural_response_node.<name>``
   (the graph's namespace left out, as the topics are served): a get reads them from the node, a
-  set goes through the node's own rules and answers with the node's values afterwards; a refused
-  set answers the unchanged value and says the node's reason in a status message. Changes made by
-  anyone else (``ros2 param set``, another client, the service) reach subscribed clients too.
+  set goes through the node's own rules and answers with the node's values afterwards (the SDK
+  sends that answer to every client subscribed to them too); a refused set answers the unchanged
+  value and says the node's reason in a status message. A change made over ROS (``ros2 param
+  set``, the service) shows at a client's next read: Foxglove and Lichtblick read every
+  parameter every 15 s.
 
 Every request goes over ROS from the bridge's own node (launchdiv_ros.runtime.sweep_requests,
 the rule GraphClient follows too), relative names, so in the bridge's namespace; the bridge's
-executor thread spins that node and the handlers here wait on the futures, each wait bounded
-(:data:`CALL_TIMEOUT_S`). A handler never raises into the SDK except to make an error reply.
+executor thread spins that node and the handlers here wait on the futures, each wait bounded.
+The service runs on the SDK's blocking threads (:data:`CALL_TIMEOUT_S` a call); the parameter
+callbacks run on the SDK's thread of the client's connection, a thread of the event loop that
+serves every client, so each answers within :data:`PARAMETER_TIMEOUT_S` in all. A handler never
+raises into the SDK except to make an error reply.
+
+Nothing here calls the SDK's ``publish_parameter_values``: the SDK holds its parameter
+subscription lock while it waits for the GIL to call the listener (a client subscribing or
+disconnecting), and that call, made from Python, holds the GIL while it waits for the same lock,
+so a ROS parameter change forwarded at that moment would stop the whole bridge.
 """
 
 from __future__ import annotations
@@ -36,7 +46,6 @@ from launchdiv_ros.runtime.sweep_requests import (
     ResponseNodeRequests,
     StartReply,
     SweepRefusedError,
-    python_value,
     sweep_values,
 )
 
@@ -56,6 +65,10 @@ STATUS_ID = "launchdiv/ground_station"
 CALL_TIMEOUT_S = 5.0
 # The longest a request waits for the one before it (each makes at most five calls), s.
 QUEUE_TIMEOUT_S = 6 * CALL_TIMEOUT_S
+# A parameter get or set in all, its wait for a start in progress included, s: it holds a thread
+# of the SDK's event loop (two such waits at once stall every client on a two-core machine),
+# where a live graph answers in a few ms.
+PARAMETER_TIMEOUT_S = 2.0
 
 REQUEST_SCHEMA: dict[str, Any] = {
     "title": "start a λ sweep",
@@ -157,9 +170,6 @@ class GroundStation:
 
     def __init__(self, bridge: FoxgloveBridge, node: Any, *,
                  timeout_s: float = CALL_TIMEOUT_S) -> None:
-        from rcl_interfaces.msg import ParameterEvent
-        from rclpy.qos import qos_profile_parameter_events
-
         self.bridge = bridge
         self.node = node
         self.requests = ResponseNodeRequests(node, timeout_s=timeout_s)
@@ -167,10 +177,6 @@ class GroundStation:
         self.malformed = 0
         self._lock = threading.Lock()  # one request at a time: a set and its start stay together
         self._closed = False
-        # absolute: the one topic every node reports its parameter changes on
-        self._events = node.create_subscription(ParameterEvent, "/parameter_events",
-                                                self._on_parameter_event,
-                                                qos_profile_parameter_events)
         bridge.serve(services=[self.service()], parameters=self)
 
     # -- the service -------------------------------------------------------------------------
@@ -272,14 +278,16 @@ class GroundStation:
 
     def get_parameters(self, names: list[str]) -> list[Any]:
         """The served parameters among ``names`` (Foxglove names; [] asks for every one) as the
-        node holds them; names not served are left out. Never raises."""
+        node holds them; names not served are left out. Never raises; answers within
+        :data:`PARAMETER_TIMEOUT_S`."""
         wanted = list(SERVED) if not names else [n for n in map(ros_name, names) if n]
         if self._closed or not wanted:
             return []
         try:
             if not self.requests.ready():
                 return []  # no response node (yet): a client's connect must not wait for one
-            return [self._to_foxglove(p) for p in self.requests.get_parameters(wanted).values()]
+            found = self.requests.get_parameters(wanted, timeout_s=PARAMETER_TIMEOUT_S)
+            return [self._to_foxglove(p) for p in found.values()]
         except Exception as err:  # the SDK's connection thread must get an answer
             self._say(f"parameters not read: {type(err).__name__}: {err}")
             return []
@@ -287,21 +295,26 @@ class GroundStation:
     def set_parameters(self, parameters: list[Any]) -> list[Any]:
         """Set the served ones among ``parameters`` through the node (all or none); the node's
         values afterwards. A refusal answers the unchanged values and says the node's reason
-        in a status message. Never raises."""
+        in a status message. Never raises; answers within :data:`PARAMETER_TIMEOUT_S`."""
         if self._closed:
             return []
-        if not self._lock.acquire(timeout=QUEUE_TIMEOUT_S):
-            self._say(f"parameters not set: busy for {QUEUE_TIMEOUT_S:g} s")
+        deadline = time.monotonic() + PARAMETER_TIMEOUT_S
+        if not self._lock.acquire(timeout=PARAMETER_TIMEOUT_S):
+            self._say(f"parameters not set: another request still runs after "
+                      f"{PARAMETER_TIMEOUT_S:g} s; set them again")
             return []
         try:
-            return self._set(parameters)
+            return self._set(parameters, deadline)
         except Exception as err:  # the SDK's connection thread must get an answer
             self._say(f"parameters not set: {type(err).__name__}: {err}")
             return []
         finally:
             self._lock.release()
 
-    def _set(self, parameters: list[Any]) -> list[Any]:
+    def _set(self, parameters: list[Any], deadline: float) -> list[Any]:
+        def left() -> float:
+            return max(deadline - time.monotonic(), 0.0)
+
         wanted: dict[str, Any] = {}
         for parameter in parameters:
             name = ros_name(parameter.name)
@@ -316,14 +329,18 @@ class GroundStation:
                 wanted[name] = value
         if not wanted:
             return []
+        if not self.requests.ready():  # discovery takes seconds: not on this thread
+            self._say(f"parameters not set: no {self.requests.response_node} answers")
+            return []
         try:
-            current = self.requests.get_parameters(list(wanted))
+            current = self.requests.get_parameters(list(wanted), timeout_s=left())
         except SweepRefusedError as err:
             self._say(f"parameters not set: {err}")
             return []
         try:
             results = self.requests.set_parameters(
-                wanted, atomic=True, types={n: p.type for n, p in current.items()})
+                wanted, atomic=True, types={n: p.type for n, p in current.items()},
+                timeout_s=left())
         except (SweepRefusedError, TypeError) as err:
             self._say(f"{RESPONSE.name}: not set: {err}")
             return [self._to_foxglove(p) for p in current.values()]
@@ -331,20 +348,12 @@ class GroundStation:
             self._say(f"{RESPONSE.name} refused {', '.join(map(foxglove_name, wanted))}: "
                       f"{results[0].reason}")
             return [self._to_foxglove(p) for p in current.values()]
-        actual = self.requests.get_parameters(list(wanted))
-        return [self._to_foxglove(p) for p in actual.values()]
-
-    def _on_parameter_event(self, event: Any) -> None:
-        if event.node != self.requests.response_node:
-            return
         try:
-            changed = [NodeParameter(p.name, int(p.value.type), python_value(p.value))
-                       for p in (*event.new_parameters, *event.changed_parameters)
-                       if p.name in SERVED]
-            self.bridge.publish_parameters([self._to_foxglove(p) for p in changed])
-        except Exception as err:  # a bad event is logged, the bridge goes on
-            self.node.get_logger().warning(f"ground station: skipped a parameter event: "
-                                           f"{type(err).__name__}: {err}")
+            actual = self.requests.get_parameters(list(wanted), timeout_s=left())
+        except SweepRefusedError as err:  # set, but not read back: the client reads again
+            self._say(f"{', '.join(map(foxglove_name, wanted))}: set, not read back: {err}")
+            return []
+        return [self._to_foxglove(p) for p in actual.values()]
 
     def close(self) -> None:
         """Answer no more requests (the bridge is stopping); in-flight ones end within their

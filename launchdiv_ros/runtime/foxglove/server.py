@@ -39,8 +39,13 @@ SERVICE_ENCODING = "json"
 
 class ParameterHandler(Protocol):
     """What answers a client's getParameters / setParameters (foxglove.websocket.Parameter
-    lists). It must return, never raise, and never wait without a bound: it runs on the SDK's
-    thread of the client's connection."""
+    lists). It must return, never raise, and answer within a short bound: it runs on the SDK's
+    thread of the client's connection, one of the few threads that serve every client.
+
+    No Python thread may call the server's ``publish_parameter_values``: the SDK calls the
+    listener holding its parameter-subscription lock (a client subscribing or leaving), and that
+    call waits for the same lock holding the GIL, a deadlock of the whole process. The SDK sends
+    a set's answer to the subscribed clients itself."""
 
     def get_parameters(self, names: list[str]) -> list[Any]: ...
 
@@ -161,11 +166,6 @@ class FoxgloveBridge:
         if services:
             self._server.add_services(list(services))
         self._parameters = parameters
-
-    def publish_parameters(self, parameters: list[Any]) -> None:
-        """Send parameter values to the clients subscribed to them."""
-        if self._server is not None and parameters:
-            self._server.publish_parameter_values(list(parameters))
 
     def publish_status(self, message: str, level: str = "warning", status_id: str = "") -> None:
         """A status message (``info``, ``warning`` or ``error``) to every client; a message with
