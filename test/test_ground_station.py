@@ -414,6 +414,7 @@ def test_start_requests_are_read_by_the_rule() -> None:
                           (b'{"lambda_values": [1, "2"]}', "must be a list of numbers"),
                           (b'{"lambda_values": 30000}', "lambda_values = 30000: must be a list"),
                           (b'{"alpha_deg": 1e999}', None),
+                          (b"[" * 100_000 + b"]" * 100_000, "nested too deep"),
                           (b'{"lambda_values": [1' + b"0" * 400 + b"]}", "beyond a double")):
         if says is None:  # JSON's 1e999 is a float inf: the node's range check refuses it
             assert parse_start_request(payload) == {"alpha_deg": float("inf")}

@@ -137,6 +137,10 @@ def parse_start_request(payload: bytes) -> dict[str, Any]:
     except json.JSONDecodeError as err:
         raise InputError(f"request = {shown_value(text)}: must be a JSON object ({err.msg} at "
                          f"character {err.pos})") from None
+    except RecursionError:  # arrays nested deeper than the parser goes
+        raise InputError(f"request = {shown_value(text)}: must be a JSON object "
+                         '{"lambda_values": [N, ...], "alpha_deg": deg} (nested too deep)') \
+            from None
     if not isinstance(document, dict):
         raise InputError(f"request = {shown_value(text)}: must be a JSON object "
                          '{"lambda_values": [N, ...], "alpha_deg": deg}')
@@ -176,6 +180,7 @@ class GroundStation:
         self.calls = 0
         self.malformed = 0
         self._lock = threading.Lock()  # one request at a time: a set and its start stay together
+        self._count_lock = threading.Lock()  # the service runs on several SDK threads at once
         self._closed = False
         bridge.serve(services=[self.service()], parameters=self)
 
@@ -203,7 +208,8 @@ class GroundStation:
         try:
             values = parse_start_request(bytes(request.payload))
         except InputError as err:
-            self.malformed += 1
+            with self._count_lock:
+                self.malformed += 1
             log.warning(f"ground station: {SERVICE_NAME}: refused a malformed request: {err}")
             raise
         if not self._lock.acquire(timeout=QUEUE_TIMEOUT_S):
@@ -211,7 +217,8 @@ class GroundStation:
                                f"{QUEUE_TIMEOUT_S:g} s")
         try:
             reply = self.start(values)
-            self.calls += 1
+            with self._count_lock:
+                self.calls += 1
         except Exception as err:  # a bug or a ROS failure: an error reply, the bridge goes on
             log.error(f"ground station: {SERVICE_NAME}: {type(err).__name__}: {err}")
             raise RuntimeError(f"internal error: {type(err).__name__}: {err}") from None
@@ -316,17 +323,20 @@ class GroundStation:
             return max(deadline - time.monotonic(), 0.0)
 
         wanted: dict[str, Any] = {}
+        unserved: list[str] = []
         for parameter in parameters:
             name = ros_name(parameter.name)
             value = parameter.get_value()
             if name is None:
-                self._say(f"{parameter.name} = {shown_value(value)}: not a parameter of this "
-                          f"bridge (it serves {PARAMETER_PREFIX}<name> for "
-                          f"{', '.join(SERVED)})")
+                unserved.append(f"{printable(parameter.name, 60)} = {shown_value(value)}")
             elif value is None:
                 self._say(f"{parameter.name}: cannot be unset")
             else:
                 wanted[name] = value
+        if unserved:  # one status for them all: a client's status queue is not unbounded
+            more = f" and {len(unserved) - 3} more" if len(unserved) > 3 else ""
+            self._say(f"{'; '.join(unserved[:3])}{more}: not a parameter of this bridge (it "
+                      f"serves {PARAMETER_PREFIX}<name> for {', '.join(SERVED)})")
         if not wanted:
             return []
         if not self.requests.ready():  # discovery takes seconds: not on this thread
