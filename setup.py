@@ -29,7 +29,12 @@ RUNTIME = [
     # per-pair case analysis (edge type, Mach-cone clipping) is branchy scalar code.
     "numba>=0.61,<1",
 ]
+# RocketPy flies `launchdiv trajectory` (and checks the aerodynamics, docs/validation.md). It
+# installs in about 3 s here from wheels, so the test extra carries it and its test runs in CI;
+# without it that test skips and `launchdiv trajectory` says how to install it.
+TRAJECTORY = ["rocketpy>=1.10,<2"]
 TEST = [
+    *TRAJECTORY,
     "pytest>=8,<10",
     "ruff>=0.6,<1",
     "rosbags>=0.10,<0.12",
@@ -38,7 +43,7 @@ TEST = [
     "colcon-ros>=0.5,<0.6",
     "colcon-python-setup-py>=0.2.8,<0.3",
 ]
-VALIDATION = ["rocketpy>=1.10,<2"]
+VALIDATION = list(TRAJECTORY)
 # `launchdiv export --format parquet` (pyarrow) and the notebook API's DataFrames (pandas). An
 # extra, not RUNTIME: together about 100 MB installed, and neither the graph's nodes nor the
 # numerics need them (CSV export needs neither). The Makefile installs them for the tests.
@@ -63,13 +68,15 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
-        (f"share/{PACKAGE}/config", glob("config/*.yaml") + glob("config/*.json")),
+        (f"share/{PACKAGE}/config", glob("config/*.yaml") + glob("config/*.json")
+         + glob("config/*.csv") + glob("config/*.eng")),
         (f"share/{PACKAGE}/launch", glob("launch/*.launch.py")),
     ],
-    package_data={PACKAGE: ["data/*.yaml"]},
+    package_data={PACKAGE: ["data/*.yaml", "data/*.csv", "data/*.eng"]},
     include_package_data=True,
     install_requires=RUNTIME,
-    extras_require={"test": TEST, "validation": VALIDATION, "export": EXPORT},
+    extras_require={"test": TEST, "validation": VALIDATION, "export": EXPORT,
+                    "trajectory": TRAJECTORY},
     python_requires=">=3.11,<3.13",
     zip_safe=True,
     maintainer="launchdiv_ros maintainers",

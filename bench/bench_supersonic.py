@@ -42,7 +42,7 @@ from launchdiv_ros.core.io import load_vehicle
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_aero import numpy_lu_seconds
 
-SAMPLE = Path(__file__).resolve().parent.parent / "config" / "sample_vehicle.yaml"
+SAMPLE = Path(__file__).resolve().parent.parent / "test" / "data" / "legacy_sample_vehicle.yaml"
 MACH = 2.0
 #: The refinement study's meshes: the three presets and one finer.
 STUDY = {"coarse": Resolution.preset("coarse"), "default": Resolution.preset("default"),

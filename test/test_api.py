@@ -64,10 +64,10 @@ def test_api_functions_match_their_commands(tmp_path, capsys) -> None:
     assert printed["frequencies_rad_s"] == basis.frequencies.tolist()
     loads = api.loads(vehicle, resolution="coarse")
     assert loads.stations_x.tolist() == vehicle.structure.x.tolist()
-    report = api.divergence(vehicle, [36000.0, 38000.0], resolution="coarse",
+    report = api.divergence(vehicle, [100000.0, 130000.0], resolution="coarse",
                             with_alpha_study=False)
     document = api.divergence_document(report)
-    assert document["runs"][0]["lambda_N"] == 36000.0 and report.sweep.bracketed
+    assert document["runs"][0]["lambda_N"] == 100000.0 and report.sweep.bracketed
     design = ork.write_ork(tmp_path / "d.ork", ork.design([ork.nose(), ork.body_tube(
         children=ork.trapezoid_fins())]))
     imported = api.import_openrocket(design, stations=8, mach=0.3, lambda_sweep=[100.0])

@@ -168,7 +168,7 @@ def test_recorded_run_exports_its_verdicts_and_slopes(tmp_path) -> None:
     out = tmp_path / "bag"
     proc = subprocess.run(
         [sys.executable, "-m", "launchdiv_ros.cli", "run", str(SAMPLE), "--out", str(out),
-         "--json", "--lambda", "36000,38000,40000", "--resolution", "coarse", "--no-report",
+         "--json", "--lambda", "105000,115000,125000", "--resolution", "coarse", "--no-report",
          "--single-process"],
         env=rh.isolated_env(fresh_domain()), capture_output=True, text=True, timeout=180)
     assert proc.returncode == 0, proc.stderr[-3000:]

@@ -54,13 +54,13 @@ def assert_same_verdicts(online: messages.SweepVerdict, lambdas: list[float],
 
 def test_a_user_test_runs_sweeps_with_the_fixture(launchdiv_graph) -> None:
     # what a user writes (the fixture comes with the package: a pytest11 entry point)
-    verdict = launchdiv_graph.sweep([30000.0, 45000.0], alpha_deg=5.0)
+    verdict = launchdiv_graph.sweep([95000.0, 130000.0], alpha_deg=5.0)
     assert [run.state for run in verdict.runs] == ["stable", "unstable"]
-    assert 30000.0 < verdict.lambda_div_N < 45000.0
+    assert 95000.0 < verdict.lambda_div_N < 130000.0
     # the same numbers as the offline sweep; a second sweep on the same graph
-    assert_same_verdicts(verdict, [30000.0, 45000.0], 5.0)
-    second = launchdiv_graph.sweep([32000.0, 36000.0, 40000.0], alpha_deg=3.0)
-    assert_same_verdicts(second, [32000.0, 36000.0, 40000.0], 3.0)
+    assert_same_verdicts(verdict, [95000.0, 130000.0], 5.0)
+    second = launchdiv_graph.sweep([100000.0, 110000.0, 120000.0], alpha_deg=3.0)
+    assert_same_verdicts(second, [100000.0, 110000.0, 120000.0], 3.0)
     bag = launchdiv_graph.stop()
     # the bag holds both sweeps and agrees with itself offline
     report = analyze_bag(bag)
@@ -118,9 +118,9 @@ def test_start_is_refused_while_nothing_observes_the_stream(tmp_path: Path) -> N
         assert "no divergence_monitor_node or recorder" in reason, reason
         assert "unjudged and unrecorded" in reason
         judges.start()
-        client.set_parameters(lambda_values=[30000.0, 45000.0], alpha_deg=5.0)
+        client.set_parameters(lambda_values=[95000.0, 130000.0], alpha_deg=5.0)
         verdict = client.wait(client.start(ready_timeout_s=30.0), 120.0)
-        assert_same_verdicts(verdict, [30000.0, 45000.0], 5.0)
+        assert_same_verdicts(verdict, [95000.0, 130000.0], 5.0)
     finally:
         nodes.stop()
         judges.stop()
@@ -130,7 +130,7 @@ def test_start_is_refused_while_nothing_observes_the_stream(tmp_path: Path) -> N
 def test_two_namespaced_graphs_run_side_by_side_in_one_domain(tmp_path: Path) -> None:
     domain = fresh_domain()
     env = isolated_env(domain)
-    plans = {"/vehicle_a": ["30000", "45000"], "/vehicle_b": ["32000", "36000", "40000"]}
+    plans = {"/vehicle_a": ["95000", "130000"], "/vehicle_b": ["100000", "110000", "120000"]}
     procs = {}
     for namespace, lambdas in plans.items():
         out = tmp_path / namespace.strip("/")
@@ -175,11 +175,16 @@ def test_simulated_time_drives_clock_and_node_stamps(tmp_path: Path) -> None:
         graph.client.domain.supervisor.node.create_subscription(
             Clock, "/clock", lambda m: ticks.append(m.clock.sec * 10**9 + m.clock.nanosec),
             topics.make_qos(1000))
-        verdict = graph.sweep([30000.0, 45000.0], alpha_deg=5.0)
-        assert_same_verdicts(verdict, [30000.0, 45000.0], 5.0)
-        deadline = time.monotonic() + 5.0
-        while time.monotonic() < deadline and len(ticks) < 2:
+        verdict = graph.sweep([95000.0, 130000.0], alpha_deg=5.0)
+        assert_same_verdicts(verdict, [95000.0, 130000.0], 5.0)
+        # the verdict can arrive before the last ticks: spin until the ticks have stopped
+        deadline = time.monotonic() + 10.0
+        quiet_since, seen = time.monotonic(), len(ticks)
+        while time.monotonic() < deadline and (len(ticks) < 2
+                                               or time.monotonic() - quiet_since < 1.0):
             graph.client.domain.spin_once(0.05)
+            if len(ticks) != seen:
+                quiet_since, seen = time.monotonic(), len(ticks)
     finally:
         bag = graph.stop()
     reader = BagReader(bag)

@@ -13,7 +13,7 @@ from pathlib import Path
 
 from launchdiv_ros.core import limits
 from launchdiv_ros.core.errors import InputError, printable
-from launchdiv_ros.core.io.yaml_vehicle import read_limited_file
+from launchdiv_ros.core.io.files import read_input_bytes
 
 
 def unpack(data: bytes, shown: str) -> bytes:
@@ -53,7 +53,7 @@ def read_ork_xml(path: str | Path) -> ET.Element:
     saved simulations' flight data dropped as it is read. InputError on a file that is not a
     readable OpenRocket design."""
     shown = printable(str(path), 200)
-    data = read_limited_file(path, limits.MAX_ORK_FILE_BYTES, "OpenRocket design")
+    data = read_input_bytes(path, limits.MAX_ORK_FILE_BYTES, "OpenRocket design")
     xml = unpack(data, shown)
     head = xml[:4096].lower()
     if b"<!doctype" in xml.lower() or b"<!entity" in head:
