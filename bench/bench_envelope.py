@@ -11,9 +11,9 @@ Run: ``.venv/bin/python bench/bench_envelope.py [--points N] [--resolution R]``.
 3. the Mach grid's interpolation error: the station slopes and the exact boundary from the
    interpolated loads against a direct panel solve at Mach numbers between the nodes.
 
-Target: the cold envelope under 10 s on this machine. Only the aerodynamic methods registered on
-this branch are measured (the subsonic panel method, 0 ≤ M ≤ 0.9): points above M = 0.9 are
-flagged and cost nothing, so a branch with the supersonic method adds its solves.
+Target: the cold envelope under 10 s on this machine. Every registered aerodynamic method is
+measured, its solves timed apart; points in the band no method covers are flagged and cost
+nothing.
 """
 
 from __future__ import annotations
@@ -79,11 +79,15 @@ def cold_envelope(vehicle: Vehicle, trajectory: Trajectory, points: int,
     timers = Timers()
     originals = {name: getattr(envelope_module, name) for name in
                  ("modal_basis", "stability_boundary", "criterion_root")}
-    panel = methods.SUBSONIC_PANEL.station_loads
     for name, function in originals.items():
         setattr(envelope_module, name, timers.wrap(name, function))
-    loads_timer = timers.wrap("panel solve", lambda v, mach, resolution, progress=None:
-                              panel(v, mach, resolution, progress))
+
+    def loads_timer(v: Vehicle, mach: float, resolution: str,
+                    progress: Callable[[int, int], None] | None = None) -> StationLoads:
+        method = methods.method_for_mach(mach)
+        solve = timers.wrap(f"{method.name} solve", method.station_loads)
+        return solve(v, mach, resolution, progress)
+
     clear_caches()
     start = time.perf_counter()
     try:
@@ -96,13 +100,20 @@ def cold_envelope(vehicle: Vehicle, trajectory: Trajectory, points: int,
     return built, time.perf_counter() - start, timers
 
 
-def interpolation_study(vehicle: Vehicle, resolution: str) -> None:
-    nodes = method_nodes(methods.SUBSONIC_PANEL, 0.1)
-    loads = {m: methods.SUBSONIC_PANEL.station_loads(vehicle, m, resolution) for m in nodes}
+# Mach numbers between the grid nodes of each method, the ends of its range included
+BETWEEN_NODES = {"subsonic_panel": (0.05, 0.35, 0.55, 0.75, 0.85, 0.88),
+                 "supersonic_panel": (1.25, 1.65, 2.05, 2.45, 2.85, 3.25, 3.45)}
+
+
+def interpolation_study(vehicle: Vehicle, resolution: str, method: methods.AeroMethod,
+                        step: float) -> None:
+    nodes = method_nodes(method, step)
+    loads = {m: method.station_loads(vehicle, m, resolution) for m in nodes}
     basis = modal_basis(vehicle.structure, vehicle.analysis.modes)
+    print(f"   {method.name}, step {step:g}")
     print("   M     stencil               max |ΔC_Nα,j|/max C_Nα,j   ΔC_Nα total   Δλ_b/λ_b")
-    for mach in (0.05, 0.35, 0.55, 0.75, 0.85, 0.88):
-        direct = methods.SUBSONIC_PANEL.station_loads(vehicle, mach, resolution)
+    for mach in BETWEEN_NODES[method.name]:
+        direct = method.station_loads(vehicle, mach, resolution)
         i = int(np.searchsorted(nodes, mach)) - 1
         low = min(max(i - 1, 0), len(nodes) - 4)
         stencil = nodes[low:low + 4]
@@ -141,7 +152,8 @@ def main() -> int:
           f"{len(built.points) - len(computed)} flagged transonic, "
           f"{sum(p.refinement for p in built.points)} refinements)")
     accounted = 0.0
-    for name in ("panel solve", "modal_basis", "stability_boundary", "criterion_root"):
+    solves = tuple(f"{method.name} solve" for method in methods.METHODS)
+    for name in (*solves, "modal_basis", "stability_boundary", "criterion_root"):
         accounted += timers.seconds[name]
         per = timers.seconds[name] / max(timers.calls[name], 1)
         print(f"   {name:20s} {timers.calls[name]:4d} calls  {timers.seconds[name]:7.3f} s  "
@@ -185,8 +197,9 @@ def main() -> int:
           f"{1000 * per:.0f} ms each, what a live node pays per new lookup")
 
     if not args.no_interpolation:
-        print("\n3. Mach grid interpolation (cubic Lagrange, step 0.1) against direct solves")
-        interpolation_study(vehicle, args.resolution)
+        print("\n3. Mach grid interpolation (cubic Lagrange) against direct solves")
+        for method in methods.METHODS:
+            interpolation_study(vehicle, args.resolution, method, 0.1)
     return 0 if cold < TARGET_COLD_S * 3 and math.isfinite(cold) else 1
 
 
