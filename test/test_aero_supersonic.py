@@ -30,7 +30,7 @@ from launchdiv_ros.core.errors import UnsupportedError
 from launchdiv_ros.core.io import load_vehicle
 from launchdiv_ros.core.loads import StationLoads
 
-SAMPLE = "config/sample_vehicle.yaml"
+SAMPLE = "test/data/legacy_sample_vehicle.yaml"  # the vehicle of docs/supersonic.md
 GAMMA = 1.4
 
 

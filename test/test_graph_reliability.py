@@ -29,7 +29,7 @@ from launchdiv_ros.runtime import graph
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 ROOT = Path(__file__).resolve().parent.parent
-SAMPLE = ROOT / "config" / "sample_vehicle.yaml"
+SAMPLE = ROOT / "test" / "data" / "legacy_sample_vehicle.yaml"
 LAMBDAS = [36000.0, 38000.0, 40000.0]  # brackets λ_div (coarse: 37.5 kN averaged, 39.5 held)
 
 
@@ -97,9 +97,13 @@ def test_a_recorder_started_late_still_records_every_sample(tmp_path: Path,
                                   graph_key=key)
         try:
             nodes.start()
-            time.sleep(5.0)
+            # every other reader up (the 3D view solves its panels first: slow on a loaded
+            # machine), the response still waits, for the recorder alone
+            assert wait_for(lambda: "waiting for recorder" in _log(
+                tmp_path / "logs", "structural_response_node"), 90.0), \
+                _log(tmp_path / "logs", "structural_response_node")
+            time.sleep(1.0)
             assert not watch.statuses, "a sweep started before the recorder was there"
-            assert "waiting for recorder" in _log(tmp_path / "logs", "structural_response_node")
             late.start()
             assert wait_for(lambda: watch.final() is not None, 60.0), \
                 _log(tmp_path / "logs", "structural_response_node")

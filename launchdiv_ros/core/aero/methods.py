@@ -120,9 +120,9 @@ def _supersonic_mesh() -> MeshFunction:
 
 
 # Linear supersonic theory needs the Mach cone clear of the body and the flow deflections small
-# against the Mach angle. Below M = 1.2 (Mach angle 56°) the sample's fin leading edges (sweep
-# 37°) are near sonic and the flow about the nose shoulder is transonic; above M = 3.5 the
-# hypersonic similarity parameter of the sample's 14° nose tip, M·δ, passes 0.87 and the tip
+# against the Mach angle. Below M = 1.2 (Mach angle 56°) the fin leading edges of the study's
+# vehicle (sweep 37°) are near sonic and the flow about the nose shoulder is transonic; above
+# M = 3.5 the hypersonic similarity parameter of its 14° nose tip, M·δ, passes 0.87 and the tip
 # panels come within 10 % of the Mach angle (docs/supersonic.md §5).
 SUPERSONIC_PANEL = AeroMethod(
     "supersonic_panel", 1.2, 3.5,
