@@ -237,14 +237,14 @@ def test_a_ground_station_starts_a_sweep_and_edits_parameters(tmp_path: Path) ->
             await ws.send(json.dumps({"op": "subscribeParameterUpdates", "parameterNames": [
                 param("lambda_values"), param("real_time_factor")]}))
             begun = time.monotonic()
-            answer = await client.set({param("lambda_values"): [30000, 45000]}, "set-lambda")
+            answer = await client.set({param("lambda_values"): [95000, 130000]}, "set-lambda")
             timings["parameter set"] = time.monotonic() - begun
-            assert answer[param("lambda_values")]["value"] == [30000.0, 45000.0]
+            assert answer[param("lambda_values")]["value"] == [95000.0, 130000.0]
             assert (await client.get([param("lambda_values")], "read-lambda"))[
-                param("lambda_values")]["value"] == [30000.0, 45000.0]
+                param("lambda_values")]["value"] == [95000.0, 130000.0]
             # the SDK sends a set's answer to the clients subscribed to it as an update
             await client.until(lambda: any(
-                p["name"] == param("lambda_values") and p["value"] == [30000.0, 45000.0]
+                p["name"] == param("lambda_values") and p["value"] == [95000.0, 130000.0]
                 for o in client.ops if o["op"] == "parameterValues" and "id" not in o
                 for p in o["parameters"]), 10.0, "the lambda_values update")
             # a change made over ROS by someone else, while clients subscribe and leave (the
@@ -290,7 +290,7 @@ def test_a_ground_station_starts_a_sweep_and_edits_parameters(tmp_path: Path) ->
             assert kind == "reply" and answer["accepted"] is False, answer
             assert "must not repeat a λ" in answer["reason"] and answer["sweep_id"] == ""
             assert (await client.get([param("lambda_values")], "after-refusal"))[
-                param("lambda_values")]["value"] == [30000.0, 45000.0]
+                param("lambda_values")]["value"] == [95000.0, 130000.0]
 
             # -- the sweep: λ from the parameters, α0 from the request -----------------------
             answer, timings["accepted start"] = await start_when_ready(client,
@@ -300,12 +300,12 @@ def test_a_ground_station_starts_a_sweep_and_edits_parameters(tmp_path: Path) ->
             assert tag in sweep_id and answer["reason"] == ""
             # a second start while it runs: refused, and its λ are put back
             begun = time.monotonic()
-            kind, again = await client.call(b'{"lambda_values": [31000, 33000]}')
+            kind, again = await client.call(b'{"lambda_values": [100000, 110000]}')
             timings["start refused while running"] = time.monotonic() - begun
             assert kind == "reply" and again == {"accepted": False, "sweep_id": "",
                                                  "reason": "a sweep is already running"}
             assert (await client.get([param("lambda_values")], "after-running"))[
-                param("lambda_values")]["value"] == [30000.0, 45000.0]
+                param("lambda_values")]["value"] == [95000.0, 130000.0]
 
             # -- the verdict, on the status channel as the Diagnostics panels read it --------
             decode = decoder(client.channels[topics.STATUS])
@@ -325,7 +325,7 @@ def test_a_ground_station_starts_a_sweep_and_edits_parameters(tmp_path: Path) ->
     finally:
         live.stop()
         graph.stop()
-    assert_offline_verdict(verdict, [30000.0, 45000.0], 5.0)
+    assert_offline_verdict(verdict, [95000.0, 130000.0], 5.0)
     assert live.ground.malformed == 5
     print("ground-station round trips: " +
           ", ".join(f"{k} {v * 1e3:.0f} ms" for k, v in timings.items()))
