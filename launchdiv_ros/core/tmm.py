@@ -42,6 +42,8 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import NDArray
 
+from launchdiv_ros.core import tmm_kernels
+
 FloatArray = NDArray[np.float64]
 
 #: Pairs (i, k) of state indices, in the order of the second-compound (Plücker) coordinates.
@@ -216,6 +218,7 @@ class TransferModel:
         # C(P(s)) = I + s B1 + s² B2 exactly (P is affine in s): stack [G, B1 G, B2 G].
         b1, b2 = self._point_compound_terms()
         g = _compound2(fields)
+        self._field_compounds = np.ascontiguousarray(g)
         self._steps = np.concatenate([g, b1[1:] @ g, b2[1:] @ g], axis=1)  # (N−1, 18, 6)
         self._first_point = (b1[0], b2[0])
         # Block-tridiagonal dynamic stiffness of the spans (dimensionless DOFs ỹ, ψ): diagonal
@@ -232,6 +235,8 @@ class TransferModel:
         #: Scale of K̃ / M̃ (dimensionless s) that bounds the count's round-off near s = 0.
         self.stiffness_scale_nd = float(np.max(np.abs(base)) / np.max(self._mu))
         self._block_mass = np.stack([self._mu, np.zeros(n), self._iota], -1)[:, :, None]
+        self._block_base_flat = np.ascontiguousarray(base)
+        self._block_mass_flat = np.ascontiguousarray(self._block_mass[:, :, 0])
         # Coupling C_j = K[(y_j, ψ_j), (y_{j+1}, ψ_{j+1})] = [[c00, c01], [c10, c11]]; the next
         # station's Schur term Cᵀ D⁻¹ C has numerators linear in (a, b, c) of D: this matrix.
         c00, c01, c10, c11 = -k_yy, k_yp, -k_yp, k_pp_far
@@ -240,6 +245,7 @@ class TransferModel:
             np.stack([c10 * c11, -(c00 * c11 + c10 * c01), c00 * c01], -1),
             np.stack([c11 * c11, -2 * c01 * c11, c01 * c01], -1),
         ], -2)  # (N−1, 3, 3)
+        self._schur = np.ascontiguousarray(self._schur)
 
     def _point_compound_terms(self) -> tuple[FloatArray, FloatArray]:
         """B1, B2 of C(P_j(s)) = I + s B1 + s² B2 for every station, (N, 6, 6) each."""
@@ -276,8 +282,14 @@ class TransferModel:
         with np.errstate(divide="ignore", invalid="ignore"):
             return value, value / slope
 
-    def _propagate(self, s: FloatArray, *, derivative: bool,
-                   every: int = 4) -> tuple[FloatArray, FloatArray]:
+    def _propagate(self, s: FloatArray, *, derivative: bool) -> tuple[FloatArray, FloatArray]:
+        # Compiled: the recursion over stations is scalar work per frequency (tmm_kernels).
+        return tmm_kernels.plucker_determinant(self._field_compounds, self._mu, self._iota,
+                                               np.ascontiguousarray(s, dtype=float), derivative)
+
+    def _propagate_numpy(self, s: FloatArray, *, derivative: bool,
+                         every: int = 4) -> tuple[FloatArray, FloatArray]:
+        """The vectorised-numpy reference of :meth:`_propagate` (kept for the tests)."""
         value, slope = self._propagate_once(s, derivative, every)
         bad = ~(np.isfinite(value) & np.isfinite(slope))
         if np.any(bad) and every > 1:  # extreme growth per step: renormalise at every station
@@ -319,6 +331,14 @@ class TransferModel:
         is nudged to the smallest normal number, as in a Sturm sequence.
         """
         s = np.asarray(s_nd, dtype=float)
+        flat = np.ascontiguousarray(s.reshape(-1))
+        negatives = tmm_kernels.eigenvalue_count(self._block_base_flat, self._block_mass_flat,
+                                                 self._schur, flat)
+        return negatives.reshape(s.shape)
+
+    def _count_below_numpy(self, s_nd: FloatArray) -> NDArray[np.int64]:
+        """The vectorised-numpy reference of :meth:`count_below_nd` (kept for the tests)."""
+        s = np.asarray(s_nd, dtype=float)
         flat = s.reshape(-1)
         negatives = self._count_pass(flat, nudge=False)
         if negatives is None:  # an exactly singular pivot somewhere: redo with the nudge
@@ -354,6 +374,14 @@ class TransferModel:
                 schur = (self._schur[j] @ block) / det
 
     def _sweep(self, s: FloatArray, *, from_nose: bool) -> tuple[FloatArray, FloatArray]:
+        """Q (N, 4, 2, K) and R (N, 3, K) of the orthonormalised shooting (compiled; see
+        :meth:`_sweep_numpy` for the definition)."""
+        fields = self._fields if from_nose else self._inverse_fields
+        return tmm_kernels.orthonormal_sweep(fields, self._mu, self._iota,
+                                             np.ascontiguousarray(s, dtype=float), from_nose)
+
+    def _sweep_numpy(self, s: FloatArray, *,
+                     from_nose: bool) -> tuple[FloatArray, FloatArray]:
         """Orthonormalised propagation of the free-end 2-plane, vectorised over s̃.
 
         Returns Q (N, 4, 2, K), the orthonormal basis of the plane at each Z_j⁺, and R
@@ -417,17 +445,7 @@ class TransferModel:
         # comes from det W (Laplace expansion in the Plücker coordinates, no cancellation) and
         # σ₃² = 1 − c₂. Minimise |det W| / σ₃², which also avoids stations where a close second
         # root makes σ₃ small.
-        nose = _compound2_columns(q_nose)
-        tail = _compound2_columns(q_tail)
-        det_w = np.abs(nose[0] * tail[5] - nose[1] * tail[4] + nose[2] * tail[3]
-                       + nose[3] * tail[2] - nose[4] * tail[1] + nose[5] * tail[0])
-        c = np.einsum("naik,nabk->nibk", q_nose, q_tail)  # (N, 2, 2, K)
-        frob = np.sum(c * c, axis=(1, 2))
-        det_c = np.abs(c[:, 0, 0] * c[:, 1, 1] - c[:, 0, 1] * c[:, 1, 0])
-        c1 = np.sqrt(0.5 * (frob + np.sqrt(np.maximum(frob * frob - 4.0 * det_c**2, 0.0))))
-        c2 = np.where(c1 > 0.0, det_c / np.where(c1 > 0.0, c1, 1.0), 0.0)
-        sigma3_sq = np.maximum(1.0 - c2, np.finfo(float).tiny)
-        station = np.argmin(det_w / sigma3_sq, axis=0)
+        station = tmm_kernels.meeting_station(q_nose, q_tail)
         columns = np.arange(s.size)
         block = np.concatenate([q_nose[station, :, :, columns],
                                 q_tail[station, :, :, columns]], axis=2)  # (K, 4, 4)
@@ -446,51 +464,10 @@ class TransferModel:
     def _assemble(self, q_nose: FloatArray, r_nose: FloatArray, q_tail: FloatArray,
                   r_tail: FloatArray, station: NDArray[np.int64], a_meet: FloatArray,
                   b_meet: FloatArray, mismatch: FloatArray) -> ModeStates:
-        n, k = self.station_count, station.size
-        nose_states = np.empty((n, 4, k))
-        tail_states = np.empty((n, 4, k))
-        nose_log = np.empty((n, k))
-        tail_log = np.empty((n, k))
-        # Nose side, stations j ≤ meet: a_{j−1} = R_j⁻¹ a_j. The coefficients are zero until
-        # the meeting station is reached, so stations aft of it get nothing from this side.
-        a = np.zeros((2, k))
-        log_a = np.zeros(k)
-        for j in range(n - 1, -1, -1):
-            here = station == j
-            a[:, here] = a_meet[:, here]
-            log_a[here] = 0.0
-            nose_states[j] = q_nose[j, :, 0] * a[0] + q_nose[j, :, 1] * a[1]
-            nose_log[j] = log_a
-            if j:
-                r00, r01, r11 = r_nose[j]
-                a[1] /= r11
-                a[0] -= r01 * a[1]
-                a[0] /= r00
-                # Only the direction matters; renormalise and keep the factor in log form so
-                # the stations stay mutually scaled without overflow.
-                norm = np.sqrt(a[0] * a[0] + a[1] * a[1])
-                norm[norm == 0.0] = 1.0
-                a /= norm
-                log_a += np.log(norm)
-        # Tail side, stations j > meet: b_{j+1} = R_j⁻¹ b_j (the factor taken at j); zero up
-        # to and including the meeting station, which the nose side owns.
-        b = np.zeros((2, k))
-        log_b = np.zeros(k)
-        for j in range(n):
-            if j:
-                r00, r01, r11 = r_tail[j - 1]
-                b[1] /= r11
-                b[0] -= r01 * b[1]
-                b[0] /= r00
-                norm = np.sqrt(b[0] * b[0] + b[1] * b[1])
-                norm[norm == 0.0] = 1.0
-                b /= norm
-                log_b += np.log(norm)
-            tail_states[j] = q_tail[j, :, 0] * b[0] + q_tail[j, :, 1] * b[1]
-            tail_log[j] = log_b
-            here = station == j
-            b[:, here] = b_meet[:, here]
-            log_b[here] = 0.0
+        n = self.station_count
+        nose_states, tail_states, nose_log, tail_log = tmm_kernels.back_substitute(
+            q_nose, r_nose, q_tail, r_tail, np.ascontiguousarray(station, dtype=np.int64),
+            np.ascontiguousarray(a_meet), np.ascontiguousarray(b_meet))
         fore = np.arange(n)[:, None] <= station[None, :]
         states = nose_states + tail_states
         log_scale = np.where(fore, nose_log, tail_log)
