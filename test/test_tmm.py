@@ -12,7 +12,7 @@ import scipy.linalg
 from scipy.optimize import brentq
 
 from launchdiv_ros.core import fe_beam, tmm
-from launchdiv_ros.core.modal import modal_basis
+from launchdiv_ros.core.modal import compare_bases, modal_basis
 from launchdiv_ros.core.vehicle import Structure
 
 
@@ -429,58 +429,56 @@ def test_hopeless_rotary_inertia_is_a_clear_error() -> None:
         modal_basis(s)
 
 
-# --- the compiled kernels against the vectorised formulation they replace ----------------------
+# --- the compiled kernels against the vectorised numpy formulation ---------------------------
 
 
 @pytest.mark.parametrize(("n", "inertia"), [(12, "positive"), (60, "mixed"), (200, "zero")])
 def test_compiled_kernels_match_the_numpy_formulation(n: int, inertia: str) -> None:
-    """Δ, Δ/Δ', the count, the shooting planes and the meeting station: same to round-off."""
+    """Δ, Δ/Δ', the count and the mode states of both paths agree to round-off."""
     rng = np.random.default_rng(n)
     s = random_structure(rng, n, inertia)
     model = tmm.TransferModel(s)
+    kernels = tmm._kernels()
     fe = fe_beam.fe_modes(s).omega_squared[2:] / model.s_ref
     # Trial points between and near the roots (beyond the round-off of the low ones, where the
     # count itself is ambiguous), over the whole spectrum and beyond it.
     trial = np.concatenate([np.geomspace(1e-6 * fe[0], 10 * fe[-1], 300),
                             fe * (1 + 1e-6), fe * (1 - 1e-6)])
-    value, slope = model._propagate(trial, derivative=True)
+    value, slope = kernels.plucker_determinant(model._field_compounds, model._mu, model._iota,
+                                               trial, True)
     ref_value, ref_slope = model._propagate_numpy(trial, derivative=True)
     # Near a root Δ is a difference of much larger terms; what matters is how far round-off
     # moves the root, |δΔ| / |Δ' s̃|, and the Newton correction Δ/Δ' relative to s̃.
     assert np.max(np.abs(value - ref_value) / np.abs(ref_slope * trial)) < 1e-12
     assert np.max(np.abs(value / slope - ref_value / ref_slope) / trial) < 1e-11
     assert np.array_equal(np.sign(value), np.sign(ref_value))
-    assert np.array_equal(model.count_below_nd(trial), model._count_below_numpy(trial))
+    counts = kernels.eigenvalue_count(model._block_base_flat, model._block_mass_flat,
+                                      model._schur, trial)
+    assert np.array_equal(counts, model._count_below_numpy(trial))
     roots = tmm.elastic_modes(s, fe.size).omega ** 2 / model.s_ref
-    for from_nose in (True, False):
-        q, r = model._sweep(roots, from_nose=from_nose)
-        q_ref, r_ref = model._sweep_numpy(roots, from_nose=from_nose)
-        # The first column is a normalised product (no cancellation). The second is
-        # ill-determined where the two columns become nearly parallel, which the meeting
-        # station avoids: the shapes below are the test of it.
-        np.testing.assert_allclose(q[:, :, 0], q_ref[:, :, 0], rtol=0, atol=1e-10)
-        np.testing.assert_allclose(r[:, 0], r_ref[:, 0], rtol=1e-10)
-    compiled = model.mode_states_nd(roots)
-    model._sweep = model._sweep_numpy  # type: ignore[method-assign]
-    reference = model.mode_states_nd(roots)
+    compiled = model._mode_states(roots, pair=False, stored=False)
+    reference = model._mode_states(roots, pair=False, stored=True)
     # Shapes come unnormalised (the null vector's scale and sign are arbitrary): fit the scale.
     y, y_ref = compiled.deflection, reference.deflection
-    sign = (np.sum(y * y_ref, axis=1) / np.sum(y * y, axis=1))[:, None]
+    scale = (np.sum(y * y_ref, axis=1) / np.sum(y * y, axis=1))[:, None]
     for field, field_ref in zip(compiled.arrays()[:4], reference.arrays()[:4], strict=True):
         peak = np.max(np.abs(field_ref), axis=1, keepdims=True)
-        assert np.max(np.abs(sign * field - field_ref) / peak) < 1e-10
+        assert np.max(np.abs(scale * field - field_ref) / peak) < 1e-10
+    assert np.all(compiled.residual < 1e-9) and np.all(reference.residual < 1e-9)
 
 
-def test_meeting_station_kernel_is_the_argmin_of_its_criterion() -> None:
-    """The compiled meeting station minimises |det W| / σ₃² as the vectorised formula gives it
-    (det W by the Laplace expansion in Plücker coordinates: an SVD's σ₄ is only round-off)."""
+def test_compiled_meeting_station_minimises_its_criterion() -> None:
+    """The compiled meeting station minimises |det W| / σ₃² as the numpy formula gives it
+    (det W by the Laplace expansion in Plücker coordinates), to round-off."""
     rng = np.random.default_rng(3)
     s = random_structure(rng, 40)
     model = tmm.TransferModel(s)
     roots = tmm.elastic_modes(s, 78).omega ** 2 / model.s_ref
+    station, _, usable = tmm._kernels().shooting_meet(model._fields, model._inverse_fields,
+                                                      model._mu, model._iota, roots)
+    assert np.all(usable)
     q_nose, _ = model._sweep(roots, from_nose=True)
     q_tail, _ = model._sweep(roots, from_nose=False)
-    station = tmm.tmm_kernels.meeting_station(q_nose, q_tail)
     nose, tail = tmm._compound2_columns(q_nose), tmm._compound2_columns(q_tail)
     det_w = np.abs(nose[0] * tail[5] - nose[1] * tail[4] + nose[2] * tail[3]
                    + nose[3] * tail[2] - nose[4] * tail[1] + nose[5] * tail[0])
@@ -488,4 +486,18 @@ def test_meeting_station_kernel_is_the_argmin_of_its_criterion() -> None:
     c2 = np.linalg.svd(np.moveaxis(c, -1, 1), compute_uv=False)[..., 1]  # (N, K)
     criterion = det_w / np.maximum(1.0 - c2, np.finfo(float).tiny)
     chosen = criterion[station, np.arange(roots.size)]
-    np.testing.assert_allclose(chosen, criterion.min(axis=0), rtol=1e-6, atol=0)
+    # At the best stations |det W| (≤ 1, orthonormal columns) is round-off: the two paths'
+    # planes differ by ulps, so the choice is optimal to that round-off.
+    assert np.all(chosen <= criterion.min(axis=0) + 1e-14)
+    assert np.mean(criterion.min(axis=0)) < 1e-12 < np.mean(criterion)
+
+
+@pytest.mark.parametrize("compiled_stations", [0, 10**6])
+def test_either_path_gives_every_mode(monkeypatch: pytest.MonkeyPatch,
+                                      compiled_stations: int) -> None:
+    """Compiled (threshold 0) or numpy: the same modes as the FE model."""
+    monkeypatch.setattr(tmm, "COMPILED_STATIONS", compiled_stations)
+    rng = np.random.default_rng(8)
+    s = random_structure(rng, 30, "mixed")
+    check = compare_bases(modal_basis(s), modal_basis(s, method="fe"))
+    assert check.frequency_ok and check.shape_ok

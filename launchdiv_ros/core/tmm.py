@@ -36,13 +36,12 @@ Numerics, and why:
 from __future__ import annotations
 
 from dataclasses import dataclass
+from types import ModuleType
 from typing import Protocol
 
 import numpy as np
 import scipy.linalg
 from numpy.typing import NDArray
-
-from launchdiv_ros.core import tmm_kernels
 
 FloatArray = NDArray[np.float64]
 
@@ -80,6 +79,22 @@ class RootCountError(ArithmeticError):
 def degrees_of_freedom(structure: StructureLike) -> int:
     """Number of finite natural frequencies: 2 per station with J > 0, 1 where J = 0."""
     return int(np.size(structure.x) + np.count_nonzero(np.asarray(structure.rotary_inertia) > 0))
+
+
+#: Station count from which a model's kernels are the compiled ones (:mod:`.tmm_kernels`),
+#: decided per model so that its results never depend on how many frequencies a call holds.
+#: Below it the vectorised numpy formulation takes milliseconds (per-station interpreter
+#: overhead, nearly independent of the frequency count), while the first compiled call in a
+#: process costs the numba import and cache load, about 0.7 s: the sample vehicle's nodes never
+#: pay it; long models pay it once per process and are 4–6× faster from then on.
+COMPILED_STATIONS = 64
+
+
+def _kernels() -> ModuleType:
+    """:mod:`.tmm_kernels`, imported (with numba) on first use."""
+    from launchdiv_ros.core import tmm_kernels
+
+    return tmm_kernels
 
 
 # --- the physical matrices (small models, tests, documentation) -------------------------------
@@ -190,6 +205,7 @@ class TransferModel:
         spans = np.diff(x)
         self.station_count = int(x.size)
         self.degrees_of_freedom = degrees_of_freedom(structure)
+        self._compiled = self.station_count >= COMPILED_STATIONS
         self.length_ref = float(np.mean(spans))
         self.rigidity_ref = float(np.exp(np.mean(np.log(rigidity))))
         self.mass_ref = float(np.mean(mass))
@@ -283,9 +299,10 @@ class TransferModel:
             return value, value / slope
 
     def _propagate(self, s: FloatArray, *, derivative: bool) -> tuple[FloatArray, FloatArray]:
-        # Compiled: the recursion over stations is scalar work per frequency (tmm_kernels).
-        return tmm_kernels.plucker_determinant(self._field_compounds, self._mu, self._iota,
-                                               np.ascontiguousarray(s, dtype=float), derivative)
+        if not self._compiled:
+            return self._propagate_numpy(s, derivative=derivative)
+        return _kernels().plucker_determinant(self._field_compounds, self._mu, self._iota,
+                                              np.ascontiguousarray(s, dtype=float), derivative)
 
     def _propagate_numpy(self, s: FloatArray, *, derivative: bool,
                          every: int = 4) -> tuple[FloatArray, FloatArray]:
@@ -331,8 +348,10 @@ class TransferModel:
         is nudged to the smallest normal number, as in a Sturm sequence.
         """
         s = np.asarray(s_nd, dtype=float)
+        if not self._compiled:
+            return self._count_below_numpy(s)
         flat = np.ascontiguousarray(s.reshape(-1))
-        negatives = tmm_kernels.eigenvalue_count(self._block_base_flat, self._block_mass_flat,
+        negatives = _kernels().eigenvalue_count(self._block_base_flat, self._block_mass_flat,
                                                  self._schur, flat)
         return negatives.reshape(s.shape)
 
@@ -374,14 +393,6 @@ class TransferModel:
                 schur = (self._schur[j] @ block) / det
 
     def _sweep(self, s: FloatArray, *, from_nose: bool) -> tuple[FloatArray, FloatArray]:
-        """Q (N, 4, 2, K) and R (N, 3, K) of the orthonormalised shooting (compiled; see
-        :meth:`_sweep_numpy` for the definition)."""
-        fields = self._fields if from_nose else self._inverse_fields
-        return tmm_kernels.orthonormal_sweep(fields, self._mu, self._iota,
-                                             np.ascontiguousarray(s, dtype=float), from_nose)
-
-    def _sweep_numpy(self, s: FloatArray, *,
-                     from_nose: bool) -> tuple[FloatArray, FloatArray]:
         """Orthonormalised propagation of the free-end 2-plane, vectorised over s̃.
 
         Returns Q (N, 4, 2, K), the orthonormal basis of the plane at each Z_j⁺, and R
@@ -432,56 +443,137 @@ class TransferModel:
         second shapes) the two smallest singular vectors give the two shapes.
         """
         s = np.asarray(s_nd, dtype=float).reshape(-1)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            q_nose, r_nose = self._sweep(s, from_nose=True)
-            q_tail, r_tail = self._sweep(s, from_nose=False)
-        if not (np.all(np.isfinite(q_nose)) and np.all(np.isfinite(q_tail))
-                and np.all(r_nose[:, [0, 2]] > 0.0) and np.all(r_tail[:, [0, 2]] > 0.0)):
+        return self._mode_states(s, pair, stored=not self._compiled)
+
+    def _mode_states(self, s: FloatArray, pair: bool, stored: bool) -> ModeStates:
+        """:meth:`mode_states_nd`. Compiled (not ``stored``): each block of frequencies is
+        swept in cache-sized scratch, twice (to choose the meeting station, then to build the
+        shapes), which beats keeping both (N, 4, 2, K) planes in memory. ``stored``: the numpy
+        formulation, which keeps them."""
+        fields, inverse = self._fields, self._inverse_fields
+        if stored:
+            with np.errstate(divide="ignore", invalid="ignore"):
+                q_nose, r_nose = self._sweep(s, from_nose=True)
+                q_tail, r_tail = self._sweep(s, from_nose=False)
+            usable = (np.all(np.isfinite(q_nose)) and np.all(np.isfinite(q_tail))
+                      and np.all(r_nose[:, [0, 2]] > 0.0) and np.all(r_tail[:, [0, 2]] > 0.0))
+            nose = _compound2_columns(q_nose)
+            tail = _compound2_columns(q_tail)
+            det_w = np.abs(nose[0] * tail[5] - nose[1] * tail[4] + nose[2] * tail[3]
+                           + nose[3] * tail[2] - nose[4] * tail[1] + nose[5] * tail[0])
+            c = np.einsum("naik,nabk->nibk", q_nose, q_tail)  # (N, 2, 2, K)
+            frob = np.sum(c * c, axis=(1, 2))
+            det_c = np.abs(c[:, 0, 0] * c[:, 1, 1] - c[:, 0, 1] * c[:, 1, 0])
+            c1 = np.sqrt(0.5 * (frob + np.sqrt(np.maximum(frob * frob - 4.0 * det_c**2, 0.0))))
+            c2 = np.where(c1 > 0.0, det_c / np.where(c1 > 0.0, c1, 1.0), 0.0)
+            sigma3_sq = np.maximum(1.0 - c2, np.finfo(float).tiny)
+            station = np.argmin(det_w / sigma3_sq, axis=0)
+            columns = np.arange(s.size)
+            block = np.concatenate([q_nose[station, :, :, columns],
+                                    q_tail[station, :, :, columns]], axis=2)  # (K, 4, 4)
+        else:
+            station, block, usable_each = _kernels().shooting_meet(
+                fields, inverse, self._mu, self._iota, np.ascontiguousarray(s))
+            usable = bool(np.all(usable_each))
+        if not usable:
             raise RootCountError(
                 "a mode shape could not be propagated: its two start states became parallel in "
                 "floating point (rotary inertias many orders below m·L²? set them to 0)")
-        # Best meeting station: W = [Q_nose, Q_tail] has singular values √(1 ± c_i), c_i those
-        # of the 2×2 C = Q_noseᵀ Q_tail. The null vector is accurate to about σ₄/σ₃ of W; σ₄
-        # comes from det W (Laplace expansion in the Plücker coordinates, no cancellation) and
-        # σ₃² = 1 − c₂. Minimise |det W| / σ₃², which also avoids stations where a close second
-        # root makes σ₃ small.
-        station = tmm_kernels.meeting_station(q_nose, q_tail)
-        columns = np.arange(s.size)
-        block = np.concatenate([q_nose[station, :, :, columns],
-                                q_tail[station, :, :, columns]], axis=2)  # (K, 4, 4)
+        # Best meeting station: W = [Q_nose, Q_tail] has singular
+        # values √(1 ± c_i), c_i those of the 2×2 C = Q_noseᵀ Q_tail. The null vector is
+        # accurate to about σ₄/σ₃ of W; σ₄ comes from det W (Laplace expansion in the Plücker
+        # coordinates, no cancellation) and σ₃² = 1 − c₂. Minimising |det W| / σ₃² also avoids
+        # stations where a close second root makes σ₃ small.
         _, sigma, vh = np.linalg.svd(block)
         picks = (-1, -2) if pair else (-1,)
         results = []
         for pick in picks:
             null = vh[:, pick, :]  # (K, 4): [a; −b] with Q_nose a = Q_tail b
-            results.append(self._assemble(q_nose, r_nose, q_tail, r_tail, station,
-                                          null[:, :2].T, -null[:, 2:].T, sigma[:, pick]))
+            a_meet = np.ascontiguousarray(null[:, :2].T)
+            b_meet = np.ascontiguousarray(-null[:, 2:].T)
+            if stored:
+                states, log_max = self._back_substitute(q_nose, r_nose, q_tail, r_tail,
+                                                        station, a_meet, b_meet)
+            else:
+                states, log_max = _kernels().shooting_states(
+                    fields, inverse, self._mu, self._iota, np.ascontiguousarray(s), station,
+                    a_meet, b_meet)
+            results.append(self._assemble(states, log_max, sigma[:, pick]))
         if pair:
             return ModeStates(*(np.concatenate(parts)
                                 for parts in zip(*(r.arrays() for r in results), strict=True)))
         return results[0]
 
-    def _assemble(self, q_nose: FloatArray, r_nose: FloatArray, q_tail: FloatArray,
-                  r_tail: FloatArray, station: NDArray[np.int64], a_meet: FloatArray,
-                  b_meet: FloatArray, mismatch: FloatArray) -> ModeStates:
-        n = self.station_count
-        nose_states, tail_states, nose_log, tail_log = tmm_kernels.back_substitute(
-            q_nose, r_nose, q_tail, r_tail, np.ascontiguousarray(station, dtype=np.int64),
-            np.ascontiguousarray(a_meet), np.ascontiguousarray(b_meet))
+    def _back_substitute(self, q_nose: FloatArray, r_nose: FloatArray, q_tail: FloatArray,
+                         r_tail: FloatArray, station: NDArray[np.int64], a_meet: FloatArray,
+                         b_meet: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """States (K, 4, N) scaled to a largest station scale of 1, and that log scale (K,),
+        from stored sweeps."""
+        n, k = self.station_count, station.size
+        nose_states = np.empty((n, 4, k))
+        tail_states = np.empty((n, 4, k))
+        nose_log = np.empty((n, k))
+        tail_log = np.empty((n, k))
+        # Nose side, stations j ≤ meet: a_{j−1} = R_j⁻¹ a_j. The coefficients are zero until
+        # the meeting station is reached, so stations aft of it get nothing from this side.
+        a = np.zeros((2, k))
+        log_a = np.zeros(k)
+        for j in range(n - 1, -1, -1):
+            here = station == j
+            a[:, here] = a_meet[:, here]
+            log_a[here] = 0.0
+            nose_states[j] = q_nose[j, :, 0] * a[0] + q_nose[j, :, 1] * a[1]
+            nose_log[j] = log_a
+            if j:
+                r00, r01, r11 = r_nose[j]
+                a[1] /= r11
+                a[0] -= r01 * a[1]
+                a[0] /= r00
+                # Only the direction matters; renormalise and keep the factor in log form so
+                # the stations stay mutually scaled without overflow.
+                norm = np.sqrt(a[0] * a[0] + a[1] * a[1])
+                norm[norm == 0.0] = 1.0
+                a /= norm
+                log_a += np.log(norm)
+        # Tail side, stations j > meet: b_{j+1} = R_j⁻¹ b_j (the factor taken at j); zero up
+        # to and including the meeting station, which the nose side owns.
+        b = np.zeros((2, k))
+        log_b = np.zeros(k)
+        for j in range(n):
+            if j:
+                r00, r01, r11 = r_tail[j - 1]
+                b[1] /= r11
+                b[0] -= r01 * b[1]
+                b[0] /= r00
+                norm = np.sqrt(b[0] * b[0] + b[1] * b[1])
+                norm[norm == 0.0] = 1.0
+                b /= norm
+                log_b += np.log(norm)
+            tail_states[j] = q_tail[j, :, 0] * b[0] + q_tail[j, :, 1] * b[1]
+            tail_log[j] = log_b
+            here = station == j
+            b[:, here] = b_meet[:, here]
+            log_b[here] = 0.0
         fore = np.arange(n)[:, None] <= station[None, :]
         states = nose_states + tail_states
         log_scale = np.where(fore, nose_log, tail_log)
         states *= np.exp(log_scale - log_scale.max(axis=0))[:, None, :]
-        peak = np.max(np.abs(states), axis=(0, 1))
-        states[-1, 2:] = 0.0  # free end: exact by construction of the tail plane
-        residual = mismatch * np.exp(-log_scale.max(axis=0)) / peak
+        return np.ascontiguousarray(states.transpose(2, 1, 0)), log_scale.max(axis=0)
+
+    def _assemble(self, states: FloatArray, log_max: FloatArray,
+                  mismatch: FloatArray) -> ModeStates:
+        """SI mode states from dimensionless (K, 4, N) ones; the residual is the null vector's
+        mismatch relative to the largest state component."""
+        peak = np.max(np.abs(states), axis=(1, 2))
+        states[:, 2:, -1] = 0.0  # free end: exact by construction of the tail plane
+        residual = mismatch * np.exp(-log_max) / peak
         scale_m = self.rigidity_ref / self.length_ref
         scale_v = self.rigidity_ref / self.length_ref**2
         return ModeStates(
-            deflection=(states[:, 0] * self.length_ref).T,
-            slope=states[:, 1].T.copy(),
-            moment=(states[:, 2] * scale_m).T,
-            shear=(states[:, 3] * scale_v).T,
+            deflection=states[:, 0] * self.length_ref,
+            slope=states[:, 1].copy(),
+            moment=states[:, 2] * scale_m,
+            shear=states[:, 3] * scale_v,
             residual=residual,
         )
 
@@ -541,7 +633,9 @@ def _refine_roots(model: TransferModel, lo: FloatArray, hi: FloatArray,
     sign change.
     """
     lo, hi = lo.astype(float), hi.astype(float)
-    ends = model.scaled_determinant_nd(np.concatenate([lo, hi]))
+    # Adjacent isolation intervals share an end: evaluate each distinct end once.
+    edges, where = np.unique(np.concatenate([lo, hi]), return_inverse=True)
+    ends = model.scaled_determinant_nd(edges)[where]
     sign_lo, sign_hi = np.sign(ends[:lo.size]), np.sign(ends[lo.size:])
     roots = np.full(lo.size, np.nan)
     active = np.flatnonzero(sign_lo * sign_hi < 0.0)
