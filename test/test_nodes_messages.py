@@ -88,6 +88,67 @@ def test_run_info_and_status_round_trip_and_read_duck_typed_objects() -> None:
         messages.run_info_from_message(missing)
 
 
+def test_status_cache_gives_the_same_message_and_rebuilds_a_replaced_verdict() -> None:
+    first = messages.RunVerdict("s/run000", 8000.0, 5.0, 0.015, 0.15, 0.01, 0.08, 0.0873,
+                                -0.0027, topics.STATE_STABLE, 16, 0)
+    second = messages.RunVerdict("s/run001", 9000.0, 5.0, 0.015, 0.15, 0.01, 0.08, 0.0873,
+                                 0.0031, topics.STATE_UNSTABLE, 16, 0)
+
+    def sweep(*runs: messages.RunVerdict) -> messages.SweepVerdict:
+        return messages.SweepVerdict("s", 8500.0, 6.25, True, 8000.0, 5.0, len(runs), 3,
+                                     False, topics.SWEEP_RUNNING, runs)
+
+    def fields(msg: object) -> list[tuple]:
+        return [(s.level, s.name, s.message, s.hardware_id, [(kv.key, kv.value) for kv in s.values])
+                for s in msg.status]
+
+    cache: dict = {}
+    for runs in ((first,), (first, second)):
+        cached = messages.status_to_message(sweep(*runs), "rocket", None, cache)
+        assert fields(cached) == fields(messages.status_to_message(sweep(*runs), "rocket"))
+        assert messages.sweep_from_message(cached) == sweep(*runs)
+    assert set(cache) == {"s/run000", "s/run001"}
+    # A different verdict object under a known run id is converted afresh.
+    stale = messages.RunVerdict.stale(messages.RunInfo("s/run001", 9000.0, 5.0, 0.001, 0.018,
+                                                       0.015), 3, 0)
+    back = messages.sweep_from_message(
+        messages.status_to_message(sweep(first, stale), "rocket", None, cache))
+    assert back.runs[1].state == topics.STATE_STALE
+
+
+def test_drain_waits_only_on_a_dense_stream(monkeypatch: pytest.MonkeyPatch) -> None:
+    from launchdiv_ros.interfaces import draining
+
+    class Handle:
+        def __init__(self, queued: int) -> None:
+            self.queued = queued
+
+        def __enter__(self) -> Handle:
+            return self
+
+        def __exit__(self, *_: object) -> None:
+            return None
+
+        def take_message(self, _type: object, _raw: bool) -> tuple[bytes, None] | None:
+            if not self.queued:
+                return None
+            self.queued -= 1
+            return b"x", None
+
+    slept: list[float] = []
+    monkeypatch.setattr(draining.time, "sleep", slept.append)
+    taken: list[bytes] = []
+    for queued in (0, 1, 5):
+        subscription = SimpleNamespace(handle=Handle(queued), msg_type=JointState)
+        count = draining.drain_subscription(subscription, lambda data, _info: taken.append(data),
+                                            100, wait_s=0.002, dense=2)
+        assert count == queued
+    assert slept == [0.002] and len(taken) == 6  # only after the drain that found 5
+    subscription = SimpleNamespace(handle=Handle(0), msg_type=JointState)
+    draining.drain_subscription(subscription, lambda data, _info: None, 100)
+    assert slept == [0.002, draining.BATCH_WAIT_S]  # the default: always, the recorder's
+
+
 @pytest.mark.parametrize("names", [topics.station_names(100), ["a", "bbbbbbb", "cc"], []])
 def test_raw_state_parser_agrees_with_rclpy(names) -> None:
     n = len(names)

@@ -18,15 +18,18 @@ BATCH_WAIT_S = 0.005
 
 
 def drain_subscription(subscription: Any, consume: Callable[[Any, Any], None],
-                       limit: int) -> None:
+                       limit: int, *, wait_s: float = BATCH_WAIT_S, dense: int = 0) -> int:
     """Take what is already queued on a raw subscription, then let the next batch queue up.
 
     Called from the subscription's callback, after it has handled the message it was given:
     ``consume(data, info)`` gets each further serialized message (bytes) and its message info,
-    up to ``limit``; a full ``limit`` means a backlog, so it returns to the executor at once,
-    else it sleeps BATCH_WAIT_S.
+    up to ``limit``; a full ``limit`` means a backlog, so it returns to the executor at once.
+    Otherwise it sleeps ``wait_s`` when at least ``dense`` further messages were queued (the
+    stream is dense enough for batching to pay; 0: always), else returns at once: a sparse
+    stream's next message is then taken as soon as it comes. How many were taken.
     """
     handle, msg_type = subscription.handle, subscription.msg_type
+    taken_count = 0
     try:
         with handle:
             take = handle.take_message
@@ -35,11 +38,14 @@ def drain_subscription(subscription: Any, consume: Callable[[Any, Any], None],
                 if taken is None:
                     break
                 consume(taken[0], taken[1])
+                taken_count += 1
             else:
-                return  # a backlog: back to the executor at once, more is queued
+                return taken_count  # a backlog: back to the executor at once, more is queued
     except RuntimeError:
-        return  # the context is shutting down (SIGINT while draining a backlog)
-    time.sleep(BATCH_WAIT_S)
+        return taken_count  # the context is shutting down (SIGINT while draining a backlog)
+    if taken_count >= dense:
+        time.sleep(wait_s)
+    return taken_count
 
 
 def take_queued(subscription: Any, consume: Callable[[Any, Any], None], limit: int = 100_000

@@ -299,14 +299,30 @@ def _sweep_status(sweep: SweepVerdict, vehicle: str) -> Any:
     return status
 
 
-def status_to_message(sweep: SweepVerdict, vehicle: str = "", stamp: Any = None) -> Any:
-    """SweepVerdict -> DiagnosticArray: one status per finished run (λ order), then the sweep's."""
+def status_to_message(sweep: SweepVerdict, vehicle: str = "", stamp: Any = None,
+                      cache: dict[str, tuple[RunVerdict, Any]] | None = None) -> Any:
+    """SweepVerdict -> DiagnosticArray: one status per finished run (λ order), then the sweep's.
+
+    ``cache`` (run_id -> (verdict, status)), kept by a caller that publishes the sweep again at
+    every new verdict, reuses the status of a verdict already converted (the same object): each
+    status costs its key/value messages, and a sweep's finished runs do not change.
+    """
     from diagnostic_msgs.msg import DiagnosticArray
 
     msg = DiagnosticArray()
     if stamp is not None:
         msg.header.stamp = stamp
-    msg.status = [_run_status(v, vehicle) for v in sweep.runs] + [_sweep_status(sweep, vehicle)]
+    statuses = []
+    for verdict in sweep.runs:
+        known = cache.get(verdict.run_id) if cache is not None else None
+        if known is not None and known[0] is verdict:
+            statuses.append(known[1])
+            continue
+        status = _run_status(verdict, vehicle)
+        if cache is not None:
+            cache[verdict.run_id] = (verdict, status)
+        statuses.append(status)
+    msg.status = [*statuses, _sweep_status(sweep, vehicle)]
     return msg
 
 

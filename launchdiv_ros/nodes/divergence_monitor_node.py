@@ -71,6 +71,12 @@ RESPONSE_NODE = "structural_response_node"  # whose heartbeats say the stream is
 # order); beyond this many bytes the oldest are dropped and counted.
 PENDING_BYTES = 64 << 20
 DRAIN_LIMIT = 1000
+# Batching of the state stream: after a drain that found at least STATE_DENSE more samples
+# queued (a dense stream, ~10 kHz), wait this long so the next wake-up takes ~20 at once (each
+# wake-up costs the executor's round trip, tens of µs); a sparser stream (1 kHz) is taken
+# sample by sample. The wait adds at most this much to a sample's latency to its verdict.
+STATE_BATCH_WAIT_S = 0.002
+STATE_DENSE = 2
 # With heartbeats but no sample for this long, a run is stale anyway (a wedged response), s.
 HELD_LIMIT_S = 30.0
 STALE_CHECK_PERIOD_S = 0.05
@@ -147,6 +153,8 @@ class DivergenceMonitorNode(Node):
         self._grace_until = 0.0  # after a pause of this node, no run is called stale before it
         self.unstable = False
         self.last_status: messages.SweepVerdict | None = None
+        # The current sweep's run statuses already built (a sweep is published at every verdict).
+        self._status_cache: dict[str, tuple[messages.RunVerdict, Any]] = {}
         self.status_publisher = contract_publisher(self, DiagnosticArray, topics.STATUS)
         self.unstable_publisher = contract_publisher(self, Bool, topics.UNSTABLE)
         # run_info first: an executor serves ready subscriptions in creation order.
@@ -193,6 +201,7 @@ class DivergenceMonitorNode(Node):
                 alpha_deg=info.alpha_deg,
                 last_wall=now,
             )
+            self._status_cache.clear()
             self._publish_unstable(False)
         tracker = RunTracker(info=info, criterion=criterion, steps=steps, last_wall=now)
         self.runs[info.run_id] = tracker
@@ -216,7 +225,8 @@ class DivergenceMonitorNode(Node):
         offer = self.auth.offer
         offer(topics.STATE, data)
         drain_subscription(self._state_subscription,
-                           lambda raw, _info: offer(topics.STATE, raw), DRAIN_LIMIT)
+                           lambda raw, _info: offer(topics.STATE, raw), DRAIN_LIMIT,
+                           wait_s=STATE_BATCH_WAIT_S, dense=STATE_DENSE)
 
     def _take_state(self, data: bytes) -> None:
         self.received += 1
@@ -291,14 +301,15 @@ class DivergenceMonitorNode(Node):
             tracker.verdict = messages.RunVerdict.from_criterion(
                 info, result, tracker.samples, tracker.lost
             )
+            if not result.stable:
+                self._publish_unstable(True)
+            self.publish_status()
+            # Logged after publishing: rclpy's logger looks up its caller's frame, ~0.5 ms.
             self.get_logger().info(
                 f"{info.run_id}: λ = {info.lambda_N:g} N {tracker.verdict.state}, "
                 f"Δφ = {result.delta_phi:+.6e} rad ({tracker.samples} samples, "
                 f"{tracker.lost} lost)"
             )
-            if not result.stable:
-                self._publish_unstable(True)
-            self.publish_status()
 
     # --- staleness ------------------------------------------------------------
 
@@ -439,7 +450,7 @@ class DivergenceMonitorNode(Node):
         self.last_status = verdict
         vehicle = next(iter(self.sweep.runs.values())).info.vehicle if self.sweep.runs else ""
         self.auth.publish(self.status_publisher, messages.status_to_message(
-            verdict, vehicle, self.get_clock().now().to_msg()))
+            verdict, vehicle, self.get_clock().now().to_msg(), self._status_cache))
         if verdict.complete and verdict.state == topics.SWEEP_COMPLETE:
             lost = sum(r.lost_samples for r in verdict.runs)
             text = (
