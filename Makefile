@@ -28,7 +28,8 @@ lint: setup
 	$(BIN)/ruff check .
 
 bench: setup
-	for b in bench/bench_*.py; do $(BIN)/python $$b || exit 1; done
+# Every benchmark runs and prints its figures; the exit status says whether any target was missed.
+	status=0; for b in bench/bench_*.py; do $(BIN)/python $$b || status=1; done; exit $$status
 
 clean:
 	rm -rf $(VENV) build install log *.egg-info

@@ -31,6 +31,9 @@ Numerics, and why:
   through the stored triangular factors. Shapes of a cluster of close roots (gap < 1e-6) are
   rotated within their plane by Rayleigh–Ritz (mass and strain-energy products) so they are
   M- and K-orthogonal.
+* Every kernel is a recursion along the stations, vectorised over the trial frequencies in
+  numpy; for models of :data:`COMPILED_STATIONS` or more stations the same recursions run
+  compiled (:mod:`.tmm_kernels`, numba), where numpy's per-station overhead would dominate.
 """
 
 from __future__ import annotations
@@ -306,7 +309,8 @@ class TransferModel:
 
     def _propagate_numpy(self, s: FloatArray, *, derivative: bool,
                          every: int = 4) -> tuple[FloatArray, FloatArray]:
-        """The vectorised-numpy reference of :meth:`_propagate` (kept for the tests)."""
+        """:meth:`_propagate` in numpy, vectorised over s̃ (models below COMPILED_STATIONS, and
+        the compiled kernel's reference)."""
         value, slope = self._propagate_once(s, derivative, every)
         bad = ~(np.isfinite(value) & np.isfinite(slope))
         if np.any(bad) and every > 1:  # extreme growth per step: renormalise at every station
@@ -356,7 +360,8 @@ class TransferModel:
         return negatives.reshape(s.shape)
 
     def _count_below_numpy(self, s_nd: FloatArray) -> NDArray[np.int64]:
-        """The vectorised-numpy reference of :meth:`count_below_nd` (kept for the tests)."""
+        """:meth:`count_below_nd` in numpy, vectorised over s̃ (models below COMPILED_STATIONS,
+        and the compiled kernel's reference)."""
         s = np.asarray(s_nd, dtype=float)
         flat = s.reshape(-1)
         negatives = self._count_pass(flat, nudge=False)
