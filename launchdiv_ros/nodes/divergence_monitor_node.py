@@ -50,7 +50,7 @@ from launchdiv_ros.core.divergence import (
 )
 from launchdiv_ros.core.errors import InputError
 from launchdiv_ros.core.response import step_count
-from launchdiv_ros.interfaces import messages, topics
+from launchdiv_ros.interfaces import draining, messages, topics
 from launchdiv_ros.interfaces.draining import drain_subscription, take_queued
 from launchdiv_ros.interfaces.graph_auth import GraphAuth
 from launchdiv_ros.nodes._base import (
@@ -72,10 +72,10 @@ RESPONSE_NODE = "structural_response_node"  # whose heartbeats say the stream is
 PENDING_BYTES = 64 << 20
 DRAIN_LIMIT = 1000
 # Batching of the state stream: after a drain that found at least STATE_DENSE more samples
-# queued (a dense stream, ~10 kHz), wait this long so the next wake-up takes ~20 at once (each
-# wake-up costs the executor's round trip, tens of µs); a sparser stream (1 kHz) is taken
-# sample by sample. The wait adds at most this much to a sample's latency to its verdict.
-STATE_BATCH_WAIT_S = 0.002
+# queued (a dense stream, ~10 kHz), wait as the recorder does so the next wake-up takes ~50 at
+# once (each wake-up costs the executor's round trip, 0.1–0.5 ms of CPU here); a sparser stream
+# (1 kHz) is taken sample by sample, so its verdicts wait for no batch.
+STATE_BATCH_WAIT_S = draining.BATCH_WAIT_S
 STATE_DENSE = 2
 # With heartbeats but no sample for this long, a run is stale anyway (a wedged response), s.
 HELD_LIMIT_S = 30.0
