@@ -31,11 +31,15 @@ Numerics, and why:
   through the stored triangular factors. Shapes of a cluster of close roots (gap < 1e-6) are
   rotated within their plane by Rayleigh–Ritz (mass and strain-energy products) so they are
   M- and K-orthogonal.
+* Every kernel is a recursion along the stations, vectorised over the trial frequencies in
+  numpy; for models of :data:`COMPILED_STATIONS` or more stations the same recursions run
+  compiled (:mod:`.tmm_kernels`, numba), where numpy's per-station overhead would dominate.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from types import ModuleType
 from typing import Protocol
 
 import numpy as np
@@ -78,6 +82,22 @@ class RootCountError(ArithmeticError):
 def degrees_of_freedom(structure: StructureLike) -> int:
     """Number of finite natural frequencies: 2 per station with J > 0, 1 where J = 0."""
     return int(np.size(structure.x) + np.count_nonzero(np.asarray(structure.rotary_inertia) > 0))
+
+
+#: Station count from which a model's kernels are the compiled ones (:mod:`.tmm_kernels`),
+#: decided per model so that its results never depend on how many frequencies a call holds.
+#: Below it the vectorised numpy formulation takes milliseconds (per-station interpreter
+#: overhead, nearly independent of the frequency count), while the first compiled call in a
+#: process costs the numba import and cache load, about 0.7 s: the sample vehicle's nodes never
+#: pay it; long models pay it once per process and are 4–6× faster from then on.
+COMPILED_STATIONS = 64
+
+
+def _kernels() -> ModuleType:
+    """:mod:`.tmm_kernels`, imported (with numba) on first use."""
+    from launchdiv_ros.core import tmm_kernels
+
+    return tmm_kernels
 
 
 # --- the physical matrices (small models, tests, documentation) -------------------------------
@@ -188,6 +208,7 @@ class TransferModel:
         spans = np.diff(x)
         self.station_count = int(x.size)
         self.degrees_of_freedom = degrees_of_freedom(structure)
+        self._compiled = self.station_count >= COMPILED_STATIONS
         self.length_ref = float(np.mean(spans))
         self.rigidity_ref = float(np.exp(np.mean(np.log(rigidity))))
         self.mass_ref = float(np.mean(mass))
@@ -216,6 +237,7 @@ class TransferModel:
         # C(P(s)) = I + s B1 + s² B2 exactly (P is affine in s): stack [G, B1 G, B2 G].
         b1, b2 = self._point_compound_terms()
         g = _compound2(fields)
+        self._field_compounds = np.ascontiguousarray(g)
         self._steps = np.concatenate([g, b1[1:] @ g, b2[1:] @ g], axis=1)  # (N−1, 18, 6)
         self._first_point = (b1[0], b2[0])
         # Block-tridiagonal dynamic stiffness of the spans (dimensionless DOFs ỹ, ψ): diagonal
@@ -232,6 +254,8 @@ class TransferModel:
         #: Scale of K̃ / M̃ (dimensionless s) that bounds the count's round-off near s = 0.
         self.stiffness_scale_nd = float(np.max(np.abs(base)) / np.max(self._mu))
         self._block_mass = np.stack([self._mu, np.zeros(n), self._iota], -1)[:, :, None]
+        self._block_base_flat = np.ascontiguousarray(base)
+        self._block_mass_flat = np.ascontiguousarray(self._block_mass[:, :, 0])
         # Coupling C_j = K[(y_j, ψ_j), (y_{j+1}, ψ_{j+1})] = [[c00, c01], [c10, c11]]; the next
         # station's Schur term Cᵀ D⁻¹ C has numerators linear in (a, b, c) of D: this matrix.
         c00, c01, c10, c11 = -k_yy, k_yp, -k_yp, k_pp_far
@@ -240,6 +264,7 @@ class TransferModel:
             np.stack([c10 * c11, -(c00 * c11 + c10 * c01), c00 * c01], -1),
             np.stack([c11 * c11, -2 * c01 * c11, c01 * c01], -1),
         ], -2)  # (N−1, 3, 3)
+        self._schur = np.ascontiguousarray(self._schur)
 
     def _point_compound_terms(self) -> tuple[FloatArray, FloatArray]:
         """B1, B2 of C(P_j(s)) = I + s B1 + s² B2 for every station, (N, 6, 6) each."""
@@ -276,8 +301,16 @@ class TransferModel:
         with np.errstate(divide="ignore", invalid="ignore"):
             return value, value / slope
 
-    def _propagate(self, s: FloatArray, *, derivative: bool,
-                   every: int = 4) -> tuple[FloatArray, FloatArray]:
+    def _propagate(self, s: FloatArray, *, derivative: bool) -> tuple[FloatArray, FloatArray]:
+        if not self._compiled:
+            return self._propagate_numpy(s, derivative=derivative)
+        return _kernels().plucker_determinant(self._field_compounds, self._mu, self._iota,
+                                              np.ascontiguousarray(s, dtype=float), derivative)
+
+    def _propagate_numpy(self, s: FloatArray, *, derivative: bool,
+                         every: int = 4) -> tuple[FloatArray, FloatArray]:
+        """:meth:`_propagate` in numpy, vectorised over s̃ (models below COMPILED_STATIONS, and
+        the compiled kernel's reference)."""
         value, slope = self._propagate_once(s, derivative, every)
         bad = ~(np.isfinite(value) & np.isfinite(slope))
         if np.any(bad) and every > 1:  # extreme growth per step: renormalise at every station
@@ -318,6 +351,17 @@ class TransferModel:
         count; the Wittrick–Williams count with J₀ = 0). A pivot block that is exactly singular
         is nudged to the smallest normal number, as in a Sturm sequence.
         """
+        s = np.asarray(s_nd, dtype=float)
+        if not self._compiled:
+            return self._count_below_numpy(s)
+        flat = np.ascontiguousarray(s.reshape(-1))
+        negatives = _kernels().eigenvalue_count(self._block_base_flat, self._block_mass_flat,
+                                                 self._schur, flat)
+        return negatives.reshape(s.shape)
+
+    def _count_below_numpy(self, s_nd: FloatArray) -> NDArray[np.int64]:
+        """:meth:`count_below_nd` in numpy, vectorised over s̃ (models below COMPILED_STATIONS,
+        and the compiled kernel's reference)."""
         s = np.asarray(s_nd, dtype=float)
         flat = s.reshape(-1)
         negatives = self._count_pass(flat, nudge=False)
@@ -404,48 +448,72 @@ class TransferModel:
         second shapes) the two smallest singular vectors give the two shapes.
         """
         s = np.asarray(s_nd, dtype=float).reshape(-1)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            q_nose, r_nose = self._sweep(s, from_nose=True)
-            q_tail, r_tail = self._sweep(s, from_nose=False)
-        if not (np.all(np.isfinite(q_nose)) and np.all(np.isfinite(q_tail))
-                and np.all(r_nose[:, [0, 2]] > 0.0) and np.all(r_tail[:, [0, 2]] > 0.0)):
+        return self._mode_states(s, pair, stored=not self._compiled)
+
+    def _mode_states(self, s: FloatArray, pair: bool, stored: bool) -> ModeStates:
+        """:meth:`mode_states_nd`. Compiled (not ``stored``): each block of frequencies is
+        swept in cache-sized scratch, twice (to choose the meeting station, then to build the
+        shapes), which beats keeping both (N, 4, 2, K) planes in memory. ``stored``: the numpy
+        formulation, which keeps them."""
+        fields, inverse = self._fields, self._inverse_fields
+        if stored:
+            with np.errstate(divide="ignore", invalid="ignore"):
+                q_nose, r_nose = self._sweep(s, from_nose=True)
+                q_tail, r_tail = self._sweep(s, from_nose=False)
+            usable = (np.all(np.isfinite(q_nose)) and np.all(np.isfinite(q_tail))
+                      and np.all(r_nose[:, [0, 2]] > 0.0) and np.all(r_tail[:, [0, 2]] > 0.0))
+            nose = _compound2_columns(q_nose)
+            tail = _compound2_columns(q_tail)
+            det_w = np.abs(nose[0] * tail[5] - nose[1] * tail[4] + nose[2] * tail[3]
+                           + nose[3] * tail[2] - nose[4] * tail[1] + nose[5] * tail[0])
+            c = np.einsum("naik,nabk->nibk", q_nose, q_tail)  # (N, 2, 2, K)
+            frob = np.sum(c * c, axis=(1, 2))
+            det_c = np.abs(c[:, 0, 0] * c[:, 1, 1] - c[:, 0, 1] * c[:, 1, 0])
+            c1 = np.sqrt(0.5 * (frob + np.sqrt(np.maximum(frob * frob - 4.0 * det_c**2, 0.0))))
+            c2 = np.where(c1 > 0.0, det_c / np.where(c1 > 0.0, c1, 1.0), 0.0)
+            sigma3_sq = np.maximum(1.0 - c2, np.finfo(float).tiny)
+            station = np.argmin(det_w / sigma3_sq, axis=0)
+            columns = np.arange(s.size)
+            block = np.concatenate([q_nose[station, :, :, columns],
+                                    q_tail[station, :, :, columns]], axis=2)  # (K, 4, 4)
+        else:
+            station, block, usable_each = _kernels().shooting_meet(
+                fields, inverse, self._mu, self._iota, np.ascontiguousarray(s))
+            usable = bool(np.all(usable_each))
+        if not usable:
             raise RootCountError(
                 "a mode shape could not be propagated: its two start states became parallel in "
                 "floating point (rotary inertias many orders below m·L²? set them to 0)")
-        # Best meeting station: W = [Q_nose, Q_tail] has singular values √(1 ± c_i), c_i those
-        # of the 2×2 C = Q_noseᵀ Q_tail. The null vector is accurate to about σ₄/σ₃ of W; σ₄
-        # comes from det W (Laplace expansion in the Plücker coordinates, no cancellation) and
-        # σ₃² = 1 − c₂. Minimise |det W| / σ₃², which also avoids stations where a close second
-        # root makes σ₃ small.
-        nose = _compound2_columns(q_nose)
-        tail = _compound2_columns(q_tail)
-        det_w = np.abs(nose[0] * tail[5] - nose[1] * tail[4] + nose[2] * tail[3]
-                       + nose[3] * tail[2] - nose[4] * tail[1] + nose[5] * tail[0])
-        c = np.einsum("naik,nabk->nibk", q_nose, q_tail)  # (N, 2, 2, K)
-        frob = np.sum(c * c, axis=(1, 2))
-        det_c = np.abs(c[:, 0, 0] * c[:, 1, 1] - c[:, 0, 1] * c[:, 1, 0])
-        c1 = np.sqrt(0.5 * (frob + np.sqrt(np.maximum(frob * frob - 4.0 * det_c**2, 0.0))))
-        c2 = np.where(c1 > 0.0, det_c / np.where(c1 > 0.0, c1, 1.0), 0.0)
-        sigma3_sq = np.maximum(1.0 - c2, np.finfo(float).tiny)
-        station = np.argmin(det_w / sigma3_sq, axis=0)
-        columns = np.arange(s.size)
-        block = np.concatenate([q_nose[station, :, :, columns],
-                                q_tail[station, :, :, columns]], axis=2)  # (K, 4, 4)
+        # Best meeting station: W = [Q_nose, Q_tail] has singular
+        # values √(1 ± c_i), c_i those of the 2×2 C = Q_noseᵀ Q_tail. The null vector is
+        # accurate to about σ₄/σ₃ of W; σ₄ comes from det W (Laplace expansion in the Plücker
+        # coordinates, no cancellation) and σ₃² = 1 − c₂. Minimising |det W| / σ₃² also avoids
+        # stations where a close second root makes σ₃ small.
         _, sigma, vh = np.linalg.svd(block)
         picks = (-1, -2) if pair else (-1,)
         results = []
         for pick in picks:
             null = vh[:, pick, :]  # (K, 4): [a; −b] with Q_nose a = Q_tail b
-            results.append(self._assemble(q_nose, r_nose, q_tail, r_tail, station,
-                                          null[:, :2].T, -null[:, 2:].T, sigma[:, pick]))
+            a_meet = np.ascontiguousarray(null[:, :2].T)
+            b_meet = np.ascontiguousarray(-null[:, 2:].T)
+            if stored:
+                states, log_max = self._back_substitute(q_nose, r_nose, q_tail, r_tail,
+                                                        station, a_meet, b_meet)
+            else:
+                states, log_max = _kernels().shooting_states(
+                    fields, inverse, self._mu, self._iota, np.ascontiguousarray(s), station,
+                    a_meet, b_meet)
+            results.append(self._assemble(states, log_max, sigma[:, pick]))
         if pair:
             return ModeStates(*(np.concatenate(parts)
                                 for parts in zip(*(r.arrays() for r in results), strict=True)))
         return results[0]
 
-    def _assemble(self, q_nose: FloatArray, r_nose: FloatArray, q_tail: FloatArray,
-                  r_tail: FloatArray, station: NDArray[np.int64], a_meet: FloatArray,
-                  b_meet: FloatArray, mismatch: FloatArray) -> ModeStates:
+    def _back_substitute(self, q_nose: FloatArray, r_nose: FloatArray, q_tail: FloatArray,
+                         r_tail: FloatArray, station: NDArray[np.int64], a_meet: FloatArray,
+                         b_meet: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """States (K, 4, N) scaled to a largest station scale of 1, and that log scale (K,),
+        from stored sweeps."""
         n, k = self.station_count, station.size
         nose_states = np.empty((n, 4, k))
         tail_states = np.empty((n, 4, k))
@@ -495,16 +563,22 @@ class TransferModel:
         states = nose_states + tail_states
         log_scale = np.where(fore, nose_log, tail_log)
         states *= np.exp(log_scale - log_scale.max(axis=0))[:, None, :]
-        peak = np.max(np.abs(states), axis=(0, 1))
-        states[-1, 2:] = 0.0  # free end: exact by construction of the tail plane
-        residual = mismatch * np.exp(-log_scale.max(axis=0)) / peak
+        return np.ascontiguousarray(states.transpose(2, 1, 0)), log_scale.max(axis=0)
+
+    def _assemble(self, states: FloatArray, log_max: FloatArray,
+                  mismatch: FloatArray) -> ModeStates:
+        """SI mode states from dimensionless (K, 4, N) ones; the residual is the null vector's
+        mismatch relative to the largest state component."""
+        peak = np.max(np.abs(states), axis=(1, 2))
+        states[:, 2:, -1] = 0.0  # free end: exact by construction of the tail plane
+        residual = mismatch * np.exp(-log_max) / peak
         scale_m = self.rigidity_ref / self.length_ref
         scale_v = self.rigidity_ref / self.length_ref**2
         return ModeStates(
-            deflection=(states[:, 0] * self.length_ref).T,
-            slope=states[:, 1].T.copy(),
-            moment=(states[:, 2] * scale_m).T,
-            shear=(states[:, 3] * scale_v).T,
+            deflection=states[:, 0] * self.length_ref,
+            slope=states[:, 1].copy(),
+            moment=states[:, 2] * scale_m,
+            shear=states[:, 3] * scale_v,
             residual=residual,
         )
 
@@ -564,7 +638,9 @@ def _refine_roots(model: TransferModel, lo: FloatArray, hi: FloatArray,
     sign change.
     """
     lo, hi = lo.astype(float), hi.astype(float)
-    ends = model.scaled_determinant_nd(np.concatenate([lo, hi]))
+    # Adjacent isolation intervals share an end: evaluate each distinct end once.
+    edges, where = np.unique(np.concatenate([lo, hi]), return_inverse=True)
+    ends = model.scaled_determinant_nd(edges)[where]
     sign_lo, sign_hi = np.sign(ends[:lo.size]), np.sign(ends[lo.size:])
     roots = np.full(lo.size, np.nan)
     active = np.flatnonzero(sign_lo * sign_hi < 0.0)
