@@ -191,10 +191,10 @@ def divergence_of(basis, loads, stiffness) -> float:
 def test_uniform_beam_boundary_against_slender_body_theory_with_its_curvature_term():
     """Slender-body theory gives dN/dx = 2q(S α)′ = 2q(S′α + S α′): the strip loads keep 2qS′α,
     the panel solution of the deformed shape carries the curvature term 2q S α′ too. On the
-    flared beam the curvature term lowers slender-body theory's divergence by 14.9 %; the panel
-    coupling lowers the panel strip boundary by 14.8 % (agreement within 1 % of the boundary), and
-    each panel boundary lies within 5 % of its slender-body counterpart (measured −1.7 %, −1.5 %:
-    the 3D flare carries less than slender-body theory's 2ΔS)."""
+    flared beam the curvature term lowers slender-body theory's divergence by 14.7 %; the panel
+    coupling lowers the panel strip boundary by 15.2 % (agreement within 1 % of the boundary), and
+    each panel boundary lies within 5 % of its slender-body counterpart (measured −1.2 % strip,
+    −1.7 % coupled: the 3D flare carries less than slender-body theory's 2ΔS)."""
     vehicle = flared_beam()
     prepared = prepare(vehicle, "coarse", aero_coupling="panel")
     basis, loads = prepared.basis, prepared.loads
