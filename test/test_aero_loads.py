@@ -21,7 +21,7 @@ from launchdiv_ros.core.aero.mesh import (
     mesh_body_of_revolution,
     mesh_vehicle,
 )
-from launchdiv_ros.core.aero.sections import integrate_slopes
+from launchdiv_ros.core.aero.sections import integrate_slopes, structure_cuts
 from launchdiv_ros.core.errors import InputError, UnsupportedError
 from launchdiv_ros.core.geometry import nose_radius, nose_volume
 from launchdiv_ros.core.io import load_vehicle
@@ -324,3 +324,49 @@ def test_split_panels_share_their_load_by_area_and_keep_the_totals():
     moment = transfer.pitching_moment(np.array([1.0]))
     # nose-up moment of −F_z at the parts' centroids 0.125 and 0.625 about x_j = 0.1, 0.4
     np.testing.assert_allclose(moment, [0.25 * (0.125 - 0.1), 0.75 * (0.625 - 0.4)], atol=1e-15)
+
+
+# ------------------------------------------------------------------------- mesh convergence
+
+
+def richardson(h: np.ndarray, values: np.ndarray) -> tuple[float, float]:
+    """Observed order p and limit C∞ of C(h) = C∞ + a h^p through three (h, C), h decreasing
+    (the ratios need not be equal: p is the root of the ratio of the two differences)."""
+    from scipy.optimize import brentq
+
+    ratio = (values[0] - values[1]) / (values[1] - values[2])
+
+    def mismatch(p: float) -> float:
+        return (h[0] ** p - h[1] ** p) / (h[1] ** p - h[2] ** p) - ratio
+
+    order = brentq(mismatch, 0.05, 6.0)
+    scale = (values[1] - values[2]) / (h[1] ** order - h[2] ** order)
+    return float(order), float(values[2] - scale * h[2] ** order)
+
+
+@pytest.mark.slow
+def test_the_finned_sample_converges_slowly_and_the_default_mesh_lies_above_the_limit(sample):
+    """Three meshes of the sample at M 0, every count ×√2 (fin span included): C_Nα falls
+    monotonically at an observed order well below the panels' 2 (measured 0.53: the thin fins,
+    6 mm thick, are not yet resolved by panels of 7 … 20 mm), and the default preset lies more
+    than 5 % above the Richardson limit (measured 13.888 against 12.58; the four-mesh study of
+    docs/validation.md puts it at 12.71, +9.3 %). If the mesh or the fins' solution changes
+    so that the default converges, the order or the gap fails here and the study must be redone."""
+    area, diameter = float(sample.reference.area), float(sample.reference.diameter)
+
+    def cn_alpha(resolution) -> float:
+        mesh = vehicle_mesh(sample.geometry, resolution,
+                            cuts=structure_cuts(sample.structure, sample.geometry.length))
+        return sectional_slopes(mesh, sample.structure.x, sample.geometry.length, 0.0, area,
+                                diameter).loads.total_cn_alpha
+
+    chords = np.array([12, 17, 24])
+    family = [Resolution(axial=4 * c, circumferential=2 * c, chordwise=c, spanwise=c)
+              for c in chords]
+    values = np.array([cn_alpha(r) for r in family])
+    assert np.all(np.diff(values) < 0)
+    order, limit = richardson(1.0 / chords, values)
+    assert 0.3 < order < 1.0
+    default = cn_alpha(Resolution.preset("default"))
+    assert default / limit - 1.0 > 0.05
+    assert limit < values[-1]  # the fit extrapolates in the direction the meshes fall
