@@ -8,6 +8,7 @@ import json
 import math
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 
@@ -358,3 +359,31 @@ def test_aero_damping_and_speed_of_sound_are_read() -> None:
     damped = vehicle_from_mapping(data)
     assert damped.analysis.aero_damping is True
     assert damped.damping_speed == pytest.approx(0.8 * 295.07)
+
+
+def test_auto_compare_time_on_a_uniform_beam_is_the_rule_times_its_closed_form_period() -> None:
+    """A uniform free-free beam of mass per length μ and rigidity EI, lumped on N stations: its
+    first elastic frequency is (β₁L)² √(EI/(μL⁴)), β₁L = 4.730041 (closed form), so `auto` must
+    give t_compare = (15 ms / T1 of the paper's vehicle) · 2π/ω₁ there. The lumped beam's period
+    converges to the continuous one at O(1/N²) (measured 1.28e-3, 3.2e-4 at N = 20, 40)."""
+    errors = []
+    for n in (20, 40):
+        data = sample_data()
+        length = data["geometry"]["nose"]["length"] + sum(
+            s["length"] for s in data["geometry"]["sections"])
+        mu, rigidity = 20.0, 2.0e5  # kg/m, N·m²
+        x = (np.arange(n) + 0.5) * length / n
+        mass = np.full(n, mu * length / n)
+        data["structure"] = {"stations": {"x": x.tolist(), "mass": mass.tolist(),
+                                          "rotary_inertia": (mass * (length / n) ** 2
+                                                             / 12).tolist()},
+                             "flexural_rigidity": [rigidity] * (n - 1)}
+        data["analysis"].update(compare_time="auto", end_time="auto")
+        analysis = vehicle_from_mapping(data).analysis
+        omega = 4.730040745**2 * math.sqrt(rigidity / (mu * length**4))
+        expected = 0.015 / (2 * math.pi / 462.9) * (2 * math.pi / omega)
+        errors.append(analysis.compare_time / expected - 1.0)
+        assert analysis.compare_time_rule.startswith(f"1.105 × first elastic period (T1 = "
+                                                     f"{2 * math.pi / omega:.3f}")
+    assert 0 < errors[1] < 5e-4 and errors[0] < 2e-3
+    assert math.log2(errors[0] / errors[1]) == pytest.approx(2.0, abs=0.1)
