@@ -11,11 +11,14 @@ setup: $(STAMP)
 $(STAMP): setup.py setup.cfg package.xml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -qq --upgrade "pip>=23"
-	$(BIN)/python -m pip install -qq -e ".[test]"
+	$(BIN)/python -m pip install -qq -e ".[test,export]"
 	touch $(STAMP)
 
+# The graph on the sample at its flight point, then its whole ascent: the minimum margin, where
+# it occurs and the paper's Table 1 there (the committed trajectory: no RocketPy needed).
 run: setup
 	$(BIN)/launchdiv run
+	$(BIN)/launchdiv envelope config/sample_vehicle.yaml --trajectory config/sample_trajectory.csv
 
 test: setup
 	$(BIN)/python -m pytest -q

@@ -1,4 +1,4 @@
-"""Study: strip against panel coupling (docs/method.md §6).
+"""Study: strip against panel coupling (docs/method.md §8).
 
 1. the sample: the exact boundary (λ and kind) with the strip and the panel coupling, without
    and with the aerodynamic damping, on the coarse and the default mesh;

@@ -12,6 +12,7 @@ Why each bound exists is said beside it. SI units throughout.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 from launchdiv_ros.core.errors import ConfigError
@@ -133,7 +134,10 @@ def check_sweep(values: dict[str, object], stations: int | None = None) -> None:
     from launchdiv_ros.core.response import METHODS
 
     raw = values["lambda_values"]
-    lambdas = list(raw) if isinstance(raw, list | tuple) else [raw]
+    # rclpy hands a double-array parameter set over the parameter service as array('d'), one
+    # set from Python as a list: any sequence of numbers is the list; a lone value is one λ.
+    is_sequence = isinstance(raw, Sequence) and not isinstance(raw, str | bytes)
+    lambdas = list(raw) if is_sequence else [raw]
     if not lambdas:
         raise ConfigError("lambda_values", "<empty>", "needs at least one λ (N)")
     if len(lambdas) > MAX_LAMBDA_VALUES:
@@ -186,6 +190,10 @@ MAX_SECTIONS = 50
 # Every profile point is a mesh station: 201 points make 8,000 panels at the finest preset,
 # and a smooth validation body needs ~40.
 MAX_PROFILE_POINTS = 201
+# The burn schedule (propulsion.schedule) tabulates the propellant fraction against time: a
+# thrust curve of a RASP motor file has a few dozen points, and 1,000 resolve any burn to a
+# thousandth of its length.
+MAX_BURN_SCHEDULE_POINTS = 1000
 # Each α-study angle is one more run in the graph and one more whole λ sweep in `launchdiv
 # divergence`; the paper studies three.
 MAX_ALPHA_STUDY_VALUES = 10
@@ -193,12 +201,28 @@ MAX_ALPHA_STUDY_VALUES = 10
 # cases). Each fin adds its own panels (chordwise × spanwise × 2) and splits the body ring at its
 # root: with 8 fins the finest mesh preset is already at 9,200 panels (7,120 with 4).
 FIN_COUNT = Bound(1, 8)
+# The uncertainty section (core.uncertainty, launchdiv montecarlo). Parameters listed: each is
+# a few lines of the file, and a study of a hundred uncertain quantities is already one no
+# review can read.
+MAX_UNCERTAIN_PARAMETERS = 100
+# Drawn inputs of one sample (a per_element parameter adds one per element): each is a column
+# of the sample table and a line of the sensitivity ranking. Per-element masses, inertias and
+# rigidities of the largest structure are about 3 × MAX_STATIONS.
+MAX_UNCERTAIN_INPUTS = 3 * MAX_STATIONS + MAX_UNCERTAIN_PARAMETERS
+# List indices named in `elements` over the whole section: the EI and the masses of one tube of
+# the largest structure, drawn together.
+MAX_LISTED_ELEMENTS = 2 * MAX_STATIONS
+# Pairwise correlations of one section: each is an entry of the inputs' correlation matrix.
+MAX_CORRELATIONS = 200
 # The expanded size of the YAML document (every scalar, list and mapping, an alias counted as
 # many times as it is used): the largest vehicle the bounds above allow, plus room for the keys.
 # A document past it (a YAML alias bomb expands to 10⁹ nodes from 1 kB) is refused while it is
-# parsed, before anything is built from it.
-MAX_YAML_NODES = (4 * MAX_STATIONS + MAX_LAMBDA_VALUES + 2 * MAX_PROFILE_POINTS
-                  + 5 * MAX_SECTIONS + MAX_ALPHA_STUDY_VALUES + 1000)
+# parsed, before anything is built from it. The largest uncertainty section: 24 nodes a
+# parameter (its keys, a distribution of five keys), every index it may list, 8 a correlation.
+MAX_YAML_NODES = (6 * MAX_STATIONS + MAX_LAMBDA_VALUES + 2 * MAX_PROFILE_POINTS
+                  + 5 * MAX_SECTIONS + MAX_ALPHA_STUDY_VALUES + 2 * MAX_BURN_SCHEDULE_POINTS
+                  + 1000
+                  + 24 * MAX_UNCERTAIN_PARAMETERS + MAX_LISTED_ELEMENTS + 8 * MAX_CORRELATIONS)
 # The vehicle name becomes part of a folder name (runs/<UTC stamp>_<name>/): a short identifier
 # of ASCII letters, digits, '_', '-' and '.', starting with a letter or a digit, is safe on every
 # file system and in a shell (no '/', no NUL, no control character, no space).
@@ -264,3 +288,96 @@ def check_span_stiffness(x: object, rigidity: object, field: str = "structure.fl
             f"than span {hard} ({stiffness[hard]:.3g} N/m); at most "
             f"{MAX_SPAN_STIFFNESS_CONTRAST:.0e} (the modes would be below floating-point "
             "resolution)")
+
+# --- importing a vehicle (core/io/openrocket.py, core/io/rocketpy_rocket.py) ---------------------
+# An elastic modulus from a materials table: 1 MPa (soft foam) to 1 TPa (diamond, the stiffest
+# solid). Outside it the number is a unit mistake (GPa given as Pa, or the reverse).
+ELASTIC_MODULUS_PA = Bound(1e6, 1e12, "Pa")
+# A materials table lists a few dozen materials; this many entries is far more than any needs.
+MAX_MATERIALS = 1000
+# An OpenRocket file is a zip of XML (or the XML itself). A design with its saved simulations'
+# flight data is a few MB; 64 MiB on disk and 256 MiB of XML once unpacked bound a zip bomb
+# (a 1 kB archive can unpack to gigabytes) before it costs memory.
+MAX_ORK_FILE_BYTES = 64 << 20
+MAX_ORK_XML_BYTES = 256 << 20
+# Components of one design (nose, tubes, fins, internals, masses): a large high-power rocket has
+# about a hundred. The walk over them is recursive, one level per nesting.
+MAX_ORK_COMPONENTS = 5000
+MAX_ORK_DEPTH = 32
+
+# --- the burning vehicle and its flight ------------------------------------------------------
+# The burn time of a solid motor, from ignition (t = 0, lift-off) to burn-out: small boosters
+# burn for a tenth of a second, the largest segmented motors for about two minutes (124 s).
+# 1 ms to 1000 s covers every solid motor and refuses a burn time in ms or minutes by mistake.
+BURN_TIME_S = Bound(1e-3, 1e3, "s")
+# The propellant fraction: 1 full (the structure of the vehicle file), 0 burnt out.
+PROPELLANT_FRACTION = Bound(0.0, 1.0)
+# A trajectory file (time, altitude, Mach, dynamic pressure, propellant fraction): RocketPy's
+# solution of a sounding rocket's ascent is a few thousand rows; 200,000 rows are an hour at
+# 50 Hz. A longer file, or one past 32 MiB, is refused before its rows are converted.
+MAX_TRAJECTORY_ROWS = 200_000
+MAX_TRAJECTORY_FILE_BYTES = 32 << 20
+# The flight time of a trajectory: an hour and more covers any sounding rocket (a 1,500 km
+# apogee is reached after about ten minutes); past it the file is in ms by mistake.
+TRAJECTORY_TIME_S = Bound(-1e3, 1e5, "s")
+# Altitude above mean sea level: the Dead Sea shore is at −430 m; the highest sounding
+# rockets reach about 1,500 km. Past these the column is in another unit.
+ALTITUDE_M = Bound(-1e3, 1e7, "m")
+# Dynamic pressure: 10 MPa is Mach 10 at sea level (the bound of λ on 100 m², LAMBDA_N, and of
+# MACH); a negative q is not a pressure.
+DYNAMIC_PRESSURE_PA = Bound(0.0, 1e7, "Pa")
+# The flight speed of a trajectory row (optional column): Mach 10 at 2000 m/s of sound.
+FLIGHT_SPEED_M_S = Bound(0.0, 2e4, "m/s")
+# Flight times of an envelope: each costs a TMM solve (when its propellant state is new), the
+# exact boundary and a scan of the slope criterion (about 0.1 s together on the sample); 2,000
+# are a few minutes.
+MAX_ENVELOPE_POINTS = 2000
+# The spacing of the Mach grid the station loads are solved on and interpolated between. One
+# panel solve per node (0.4 s on the sample at the default mesh); 0.01 resolves any Mach trend,
+# 0.5 spans a whole subsonic range in two nodes.
+MACH_GRID_STEP = Bound(0.01, 0.5)
+# The envelope's margin threshold, λ_div/λ − 1 (a fraction): −1 is λ_div = 0, 1e6 far beyond
+# any margin a vehicle flies with.
+MARGIN_THRESHOLD = Bound(-1.0, 1e6)
+# A motor file (RASP .eng): a thrust curve has tens of points; 64 kB and 10,000 points hold
+# any real one.
+MAX_MOTOR_FILE_BYTES = 64 << 10
+MAX_THRUST_POINTS = 10_000
+# Thrust of a motor file point: 0 (the last point) to 100 MN (the largest solid motor, about
+# 16 MN, fits many times).
+THRUST_N = Bound(0.0, 1e8, "N")
+# A trajectory's propellant fraction may rise between rows by this much (a written file's
+# round-off at 9 significant digits), no more: propellant only burns.
+FRACTION_RISE_TOLERANCE = 1e-9
+# launchdiv trajectory's launch site and rail (RocketPy's inputs the vehicle file does not hold):
+# from the Dead Sea shore to the highest launch sites (about 4 km); a rail from a hand launcher
+# to a tower; an inclination of at least 10° from the horizontal (lower is not a launch).
+ELEVATION_M = Bound(-500.0, 6000.0, "m")
+RAIL_LENGTH_M = Bound(0.1, 100.0, "m")
+RAIL_INCLINATION_DEG = Bound(10.0, 90.0, "deg")
+HEADING_DEG = Bound(0.0, 360.0, "deg")
+LATITUDE_DEG = Bound(-90.0, 90.0, "deg")
+# A drag curve file holds a few dozen points; 1 MiB holds any.
+MAX_DRAG_CURVE_BYTES = 1 << 20
+# The motor file's propellant may differ from the vehicle file's by this fraction before
+# launchdiv trajectory warns that it flies the vehicle file's.
+PROPELLANT_MISMATCH = 0.01
+
+# --- Monte Carlo studies (core.uncertainty, launchdiv montecarlo) -------------------------------
+# One study draws at most this many vehicles. At ~15 ms a structure-only sample that is four
+# core-hours, and the sample table (a row of inputs and outputs each) about 0.3 GB.
+MAX_MONTE_CARLO_SAMPLES = 1_000_000
+# samples × inputs: every drawn number is held in memory and written to the table (0.8 GB).
+MAX_STUDY_VALUES = 100_000_000
+# The seed of numpy's SeedSequence: any non-negative integer is valid there; 2^63 − 1 keeps it
+# an int64 in the sample table and an exact integer in every JSON reader of 64-bit integers.
+MAX_SEED = 2**63 - 1
+# A correlation coefficient of two inputs is strictly inside (−1, 1): at ±1 the two are one input
+# (write one parameter, the elements of an array drawn together) and the matrix is singular.
+# σ of ln(factor) of a lognormal scale: 1 is a factor e^±3 at 3σ already; past 3 (e^±9) the
+# "uncertainty" is a unit mistake.
+LOGNORMAL_SIGMA = Bound(0.0, 3.0, low_open=True)
+# A scale factor must stay > 0 (a negative rigidity or mass is no vehicle): an unbounded normal is
+# accepted when its mean lies this many σ above 0 (P(factor ≤ 0) = Φ(−6) ≈ 1e-9), otherwise it
+# needs a truncation low > 0 (or a lognormal).
+SCALE_NORMAL_MIN_SIGMAS = 6.0

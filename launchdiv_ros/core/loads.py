@@ -96,7 +96,7 @@ class ModalAeroMatrices:
     """The generalised aerodynamic matrices of a modal basis, per unit λ = q∞·A_ref (N).
 
     With the local incidence α(x) = α0 − ψ(x) − ẏ(x)/U∞ of the deformed, moving vehicle the
-    modal loads are Q = λ (b α0 − A q − (H/U∞) q̇) (docs/method.md §6; the gust forcing b is
+    modal loads are Q = λ (b α0 − A q − (H/U∞) q̇) (docs/method.md §8; the gust forcing b is
     the strip model's G·1 in both couplings: a uniform incidence deforms nothing). Each column is
     generalised force (the station forces and moments of docs/conventions.md §3 worked through
     the modes: Q_k = Σ_j (F_j y_jk − M_j ψ_jk)) of one incidence distribution along the body:

@@ -38,6 +38,7 @@ from launchdiv_ros.nodes._base import (
     STRING,
     ResolveOnChange,
     close_publishers,
+    contract_publisher,
     declare_flush_readers,
     declare_from_vehicle,
     descriptor,
@@ -103,19 +104,15 @@ class PanelLoadsNode(Node):
                              f"{', '.join(AERO_COUPLINGS)}")
         if self.aero_coupling == "panel":
             check_panel_coupling(mach, "aero_coupling")
-        self.publisher = self.create_publisher(
-            Float64MultiArray, topics.LOADS, topics.qos_profile(topics.LOADS)
-        )
+        self.publisher = contract_publisher(self, Float64MultiArray, topics.LOADS)
         # what the slopes are normalised on, so a bag alone carries it (the report's boundary)
-        self.reference_publisher = self.create_publisher(
-            Float64MultiArray, topics.REFERENCE, topics.qos_profile(topics.REFERENCE))
+        self.reference_publisher = contract_publisher(self, Float64MultiArray, topics.REFERENCE)
         self.loads = solve_loads(self.vehicle, mach, resolution)
         self.shapes: ModeShapes | None = None
         self.matrices_publisher = None
         if self.aero_coupling == "panel":
-            self.matrices_publisher = self.create_publisher(
-                Float64MultiArray, topics.MODAL_STIFFNESS,
-                topics.qos_profile(topics.MODAL_STIFFNESS))
+            self.matrices_publisher = contract_publisher(self, Float64MultiArray,
+                                                         topics.MODAL_STIFFNESS)
             self.auth.subscribe(Float64MultiArray, topics.MODES, self._on_modes,
                                 topics.qos_profile(topics.MODES))
         ResolveOnChange(self, {"mach", "resolution"}, self._solve, self._commit)

@@ -14,7 +14,9 @@ config/params.yaml):
   MultiThreadedExecutor on a background thread.
 
 Both hand every node the graph key (interfaces.auth): in the environment of a child, as a keyword
-to an in-process node. Both need the ROS environment
+to an in-process node; and both start every node in the graph's ``namespace`` (every launchdiv
+topic name is relative, so the namespace moves the whole graph; /clock is remapped into it too,
+ROS having one /clock per name). Both need the ROS environment
 (:func:`launchdiv_ros.interfaces.rosenv.prepare`).
 """
 
@@ -71,6 +73,10 @@ def graph_parameters(
     sweep_tag: str | None = None,
     live_bridge: bool = False,
     aero_coupling: str | None = None,
+    mach: float | None = None,
+    sim_time: bool = False,
+    autostart: bool = True,
+    alpha_study: bool = True,
 ) -> dict[str, dict[str, Any]]:
     """Parameters of every node of a run, keyed by node name (None values are left out).
 
@@ -81,11 +87,16 @@ def graph_parameters(
     The response node autostarts once every stream reader of the graph (the registry's
     ``stream_reader`` nodes it starts, and with ``live_bridge`` the bridge this process runs) has
     its subscriptions matched, by name. ``sweep_tag`` (a uuid4 hex) goes into every sweep id of the
-    response node, and the monitor follows only sweeps holding it. ``aero_coupling`` (strip or
-    panel) overrides the vehicle file's for the panel-loads and the response node together.
+    response node, and the monitor follows only sweeps holding it. ``mach``: the loads' Mach
+    number instead of the vehicle file's (the panel and viz nodes solve at it; the response takes
+    it from the loads' reference topic). ``sim_time``: the response publishes /clock and every
+    other node follows it (``use_sim_time``). ``autostart`` False: the sweep waits for ``~/start``.
+    ``aero_coupling`` (strip or panel) overrides the vehicle file's for the panel-loads and the
+    response node together.
     """
+    flight_mach = None if mach is None else float(mach)
     parameters: dict[str, dict[str, Any]] = {
-        "panel_loads_node": {"config": config, "resolution": resolution,
+        "panel_loads_node": {"config": config, "resolution": resolution, "mach": flight_mach,
                              "aero_coupling": aero_coupling},
         "modal_basis_node": {"config": config},
         "structural_response_node": {
@@ -93,16 +104,22 @@ def graph_parameters(
             "lambda_values": None if lambda_values is None else [float(v) for v in lambda_values],
             "alpha_deg": None if alpha_deg is None else float(alpha_deg),
             "real_time_factor": None if real_time_factor is None else float(real_time_factor),
-            "autostart": True,
-            "alpha_study": True,  # the report's Fig. 5 from the bag
+            "autostart": autostart,
+            "alpha_study": alpha_study,  # the report's Fig. 5 from the bag
             "sweep_tag": sweep_tag,
             "aero_coupling": aero_coupling,
         },
         "divergence_monitor_node": {"stale_timeout": stale_timeout, "sweep_tag": sweep_tag},
-        "viz_node": {"config": config, "resolution": resolution},
+        "viz_node": {"config": config, "resolution": resolution, "mach": flight_mach},
     }
     if out_dir is not None:
         parameters[RECORDER.name] = {RECORDER_OUT_PARAMETER: str(out_dir)}
+    if sim_time:
+        for name, values in parameters.items():
+            if name == RESPONSE.name:
+                values["publish_clock"] = True
+            else:
+                values["use_sim_time"] = True
     extra_readers = [FOXGLOVE_BRIDGE] if live_bridge else []
     readers = [spec.name for spec in NODES if spec.stream_reader and spec.name in parameters]
     parameters[RESPONSE.name]["required_readers"] = [*readers, *extra_readers]
@@ -117,13 +134,24 @@ def graph_parameters(
     }
 
 
-def params_file_document(parameters: dict[str, dict[str, Any]]) -> dict[str, Any]:
-    """The ``--params-file`` YAML document of :func:`graph_parameters`."""
-    return {node: {"ros__parameters": values} for node, values in parameters.items()}
+def params_file_document(parameters: dict[str, dict[str, Any]],
+                         namespace: str = "") -> dict[str, Any]:
+    """The ``--params-file`` YAML document of :func:`graph_parameters` for nodes in
+    ``namespace`` (a params file's bare node name means the root namespace, so the sections of a
+    namespaced graph carry its fully qualified node names)."""
+    return {f"{namespace}/{node}" if namespace else node: {"ros__parameters": values}
+            for node, values in parameters.items()}
 
 
 def _nodes(parameters: dict[str, dict[str, Any]]) -> list[NodeSpec]:
     return [spec for spec in NODES if spec.name in parameters]
+
+
+def namespace_arguments(namespace: str) -> list[str]:
+    """ROS arguments that start a node in ``namespace`` ("" the root), its /clock with it."""
+    if not namespace:
+        return []
+    return ["-r", f"__ns:={namespace}", "-r", f"/clock:={namespace}/clock"]
 
 
 class ProcessGraph:
@@ -131,9 +159,11 @@ class ProcessGraph:
     every node signs and verifies with (None: a fresh one)."""
 
     def __init__(self, parameters: dict[str, dict[str, Any]], env: dict[str, str] | None = None,
-                 *, log_dir: str | os.PathLike[str], graph_key: bytes | None = None) -> None:
+                 *, log_dir: str | os.PathLike[str], graph_key: bytes | None = None,
+                 namespace: str = "") -> None:
         rosenv.prepare()
         self.parameters = parameters
+        self.namespace = namespace
         self.graph_key = graph_key if graph_key is not None else auth.new_key()
         self.env = dict(os.environ if env is None else env)
         self.env[auth.KEY_ENV] = auth.key_to_text(self.graph_key)
@@ -147,7 +177,8 @@ class ProcessGraph:
 
     def start(self) -> None:
         params_file = self.log_dir / "params.yaml"
-        params_file.write_text(yaml.safe_dump(params_file_document(self.parameters)))
+        params_file.write_text(yaml.safe_dump(params_file_document(self.parameters,
+                                                                   self.namespace)))
         # The recorder first: the sooner it is up, the sooner the sweep may start.
         order = sorted(_nodes(self.parameters), key=lambda spec: not spec.recorder)
         for spec in order:
@@ -157,7 +188,7 @@ class ProcessGraph:
             # in order (a recorder stopped before the last samples would lose them).
             self.processes[spec.name] = subprocess.Popen(
                 [sys.executable, "-m", f"launchdiv_ros.nodes.{spec.module}", "--ros-args",
-                 "--params-file", str(params_file)],
+                 "--params-file", str(params_file), *namespace_arguments(self.namespace)],
                 env=self.env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
 
     def dead(self) -> list[NodeExit]:
@@ -208,9 +239,11 @@ class InProcessGraph:
 
     def __init__(self, parameters: dict[str, dict[str, Any]], context: Any,
                  env: dict[str, str] | None = None, *,
-                 log_dir: str | os.PathLike[str], graph_key: bytes | None = None) -> None:
+                 log_dir: str | os.PathLike[str], graph_key: bytes | None = None,
+                 namespace: str = "") -> None:
         self.parameters = parameters
         self.context = context
+        self.namespace = namespace
         self.graph_key = graph_key if graph_key is not None else auth.new_key()
         self.nodes: dict[str, Any] = {}
         self.children: ProcessGraph | None = None
@@ -236,13 +269,15 @@ class InProcessGraph:
                 child_parameters[spec.name] = self.parameters[spec.name]
                 continue
             overrides = [Parameter(k, value=v) for k, v in self.parameters[spec.name].items()]
+            arguments = namespace_arguments(self.namespace)
             node = cls(context=self.context, parameter_overrides=overrides,
-                       graph_key=self.graph_key)
+                       graph_key=self.graph_key, namespace=self.namespace or None,
+                       cli_args=["--ros-args", *arguments] if arguments else None)
             self.nodes[spec.name] = node
             self._executor.add_node(node)
         if child_parameters:
             self.children = ProcessGraph(child_parameters, self._env, log_dir=self._log_dir,
-                                         graph_key=self.graph_key)
+                                         graph_key=self.graph_key, namespace=self.namespace)
             self.children.start()
         self._thread = threading.Thread(target=self._spin, name="launchdiv-graph", daemon=True)
         self._thread.start()

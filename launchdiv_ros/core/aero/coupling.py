@@ -3,7 +3,7 @@
 The strip coupling (the paper's) gives each station the load slopes of the rigid vehicle times its
 own local incidence. Here the panel problem is solved again for each retained mode, with the
 mode's own incidence distribution along the body as the normal-wash boundary condition, and the
-resulting pressures are worked through the modes (docs/method.md §6):
+resulting pressures are worked through the modes (docs/method.md §8):
 
 - a mode l deflects the axis by y_l(x) with slope ψ_l(x) (the lumped beam's exact shape between
   the stations, core.modal.shapes_along). A surface element displaced with its cross-section
