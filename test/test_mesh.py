@@ -484,6 +484,9 @@ def test_aligned_nodes_snap_or_insert_and_keep_fixed_nodes() -> None:
     np.testing.assert_array_equal(out, [0.0, 1.0, 1.2, 2.0, 3.0, 4.0])
     # cuts outside, or on a node, change nothing
     np.testing.assert_array_equal(aligned_nodes(nodes, [-1.0, 0.0, 2.0, 4.0, 9.0]), nodes)
+    # a cut nearest to an end (which never moves) is inserted beside it
+    np.testing.assert_array_equal(aligned_nodes(nodes, [3.9, 0.1]),
+                                  [0.0, 0.1, 1.0, 2.0, 3.0, 3.9, 4.0])
 
 
 @pytest.mark.parametrize("section", ["naca00xx", "biconvex"])

@@ -452,8 +452,9 @@ def aligned_nodes(nodes: FloatArray, cuts: ArrayLike, fixed: NDArray[np.bool_] |
         if distance <= 1e-12 * scale:
             out[i], pinned[i] = cut, True
             continue
-        spacing = min(out[i] - out[i - 1], out[i + 1] - out[i])
-        if not pinned[i] and distance <= _SNAP_FRACTION * spacing:
+        # the ends are pinned, so a cut nearest to one is inserted beside it
+        if not pinned[i] and distance <= _SNAP_FRACTION * min(out[i] - out[i - 1],
+                                                             out[i + 1] - out[i]):
             out[i], pinned[i] = cut, True
             continue
         at = int(np.searchsorted(out, cut))
