@@ -72,6 +72,7 @@ def graph_parameters(
     stale_timeout: float | None = None,
     sweep_tag: str | None = None,
     live_bridge: bool = False,
+    aero_coupling: str | None = None,
     mach: float | None = None,
     sim_time: bool = False,
     autostart: bool = True,
@@ -90,10 +91,13 @@ def graph_parameters(
     number instead of the vehicle file's (the panel and viz nodes solve at it; the response takes
     it from the loads' reference topic). ``sim_time``: the response publishes /clock and every
     other node follows it (``use_sim_time``). ``autostart`` False: the sweep waits for ``~/start``.
+    ``aero_coupling`` (strip or panel) overrides the vehicle file's for the panel-loads and the
+    response node together.
     """
     flight_mach = None if mach is None else float(mach)
     parameters: dict[str, dict[str, Any]] = {
-        "panel_loads_node": {"config": config, "resolution": resolution, "mach": flight_mach},
+        "panel_loads_node": {"config": config, "resolution": resolution, "mach": flight_mach,
+                             "aero_coupling": aero_coupling},
         "modal_basis_node": {"config": config},
         "structural_response_node": {
             "config": config,
@@ -103,6 +107,7 @@ def graph_parameters(
             "autostart": autostart,
             "alpha_study": alpha_study,  # the report's Fig. 5 from the bag
             "sweep_tag": sweep_tag,
+            "aero_coupling": aero_coupling,
         },
         "divergence_monitor_node": {"stale_timeout": stale_timeout, "sweep_tag": sweep_tag},
         "viz_node": {"config": config, "resolution": resolution, "mach": flight_mach},
