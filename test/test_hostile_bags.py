@@ -517,6 +517,9 @@ class Error:
     match: str  # regex the one-line BagError must match
 
 
+LZ4_CORRUPTION = (r"_0\.mcap': chunk at byte \d+: (CRC mismatch|lz4 payload does not decompress"
+                  r"|lz4 payload holds \d+ bytes, the chunk header says \d+)")
+
 CASES: dict[str, tuple[Callable[[Source, Path], Path], Agree | Disagree | Error]] = {
     # -- cut short: a killed recorder, a copy interrupted (no metadata.yaml unless said) --
     "cut_30_bytes": (lambda s, o: _cut(s.plain, o, lambda m: m.stat().st_size - 30),
@@ -554,13 +557,15 @@ CASES: dict[str, tuple[Callable[[Source, Path], Path], Agree | Disagree | Error]
                          Error(r"_0\.mcap': not a readable MCAP file \(no MCAP magic")),
     "zero_byte_file": (_zero_bytes, Error(r"zero_0\.mcap': is an empty file \(0 bytes\)")),
     # -- corrupted bytes --
+    # A flipped byte in an lz4 block is caught by whichever check it breaks first: the block
+    # no longer decodes, it decodes to another length than the chunk header's, or the CRC.
     "lz4_payload_flipped": (
         lambda s, o: _patch(s.chunked, o, _flip(_payload_middle(2))),
-        Error(r"_0\.mcap': chunk at byte \d+: (CRC mismatch|lz4 payload does not decompress)")),
+        Error(LZ4_CORRUPTION)),
     "lz4_payload_flipped_no_summary": (
         lambda s, o: _cut(_patch(s.chunked, o.with_name(o.name + "_full"),
                                  _flip(_payload_middle(1))), o, _end_of(CHUNK)),
-        Error(r"_0\.mcap': chunk at byte \d+: (CRC mismatch|lz4 payload does not decompress)")),
+        Error(LZ4_CORRUPTION)),
     "zstd_payload_flipped": (
         lambda s, o: _patch(write_bag(o.with_name(o.name + "_zstd"), s.records, flush_every=20,
                                       compression="zstd"), o, _flip(_payload_middle(1))),

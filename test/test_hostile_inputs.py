@@ -35,7 +35,8 @@ SAMPLE = ROOT / "test" / "data" / "legacy_sample_vehicle.yaml"
 CORPUS = ROOT / "test" / "corpus" / "vehicles"
 FILES = sorted(CORPUS.glob("*.yaml"))
 # CPU seconds one refusal may take (the alias bomb included); the machine is shared, so the
-# process's own CPU time is measured, not the wall clock.
+# CPU time of the thread that refuses is measured, not the wall clock, nor the process's (which
+# counts the threads earlier tests of this process leave running: executors, servers, clients).
 MAX_SECONDS = 1.0
 
 
@@ -68,9 +69,9 @@ def refuse(capsys: pytest.CaptureFixture[str], argv: list[str]) -> tuple[str, fl
     """Run ``launchdiv argv`` in this process: exit 2, exactly one non-empty stderr line that
     starts with ``launchdiv: ``, no traceback, nothing on stdout. The line and the CPU time."""
     capsys.readouterr()
-    start = time.process_time()
+    start = time.thread_time()
     code = main(argv)
-    spent = time.process_time() - start
+    spent = time.thread_time() - start
     captured = capsys.readouterr()
     lines = [line for line in captured.err.splitlines() if line.strip()]
     assert code == 2, captured.err[:2000]
@@ -260,23 +261,23 @@ def test_values_too_large_for_a_float_are_refused_by_the_model() -> None:
 def test_million_element_lists_are_refused_before_conversion() -> None:
     data = sample_data()
     data["analysis"]["lambda_sweep"] = [object()] * 1_000_000  # converting one would fail
-    start = time.process_time()
+    start = time.thread_time()
     with pytest.raises(ConfigError, match=r"analysis.lambda_sweep = <list of 1000000>"):
         vehicle_from_mapping(data)
     data = sample_data()
     data["geometry"]["sections"] = [object()] * 1_000_000
     with pytest.raises(ConfigError, match=r"geometry.sections = <list of 1000000>"):
         vehicle_from_mapping(data)
-    assert time.process_time() - start < MAX_SECONDS
+    assert time.thread_time() - start < MAX_SECONDS
 
 
 def test_a_message_never_shows_a_huge_value() -> None:
     shared: list = [1.0]
     for _ in range(30):  # 10³⁰ elements if expanded, a few objects in memory
         shared = [shared] * 10
-    start = time.process_time()
+    start = time.thread_time()
     err = ConfigError("structure.stations.mass", shared, "must be a list of numbers")
-    assert time.process_time() - start < 0.1
+    assert time.thread_time() - start < 0.1
     assert len(str(err)) < 2 * SHOWN_CHARS + 40
     assert len(str(ConfigError("name", "x" * 10**6, "rule"))) < 2 * SHOWN_CHARS
 

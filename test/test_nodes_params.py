@@ -13,6 +13,7 @@ import ros_helpers as rh
 import yaml
 
 from launchdiv_ros.core.io import load_vehicle
+from launchdiv_ros.interfaces import topics
 from launchdiv_ros.nodes.registry import NODES as REGISTRY
 
 pytestmark = pytest.mark.ros
@@ -276,7 +277,8 @@ def test_response_node_with_the_panel_coupling_refuses_to_start_until_it_has_the
         node.basis = basis
         accepted, reason = node.start_sweep()
         assert not accepted
-        assert reason == "waiting for /launchdiv/aero/modal_stiffness (aero_coupling panel)"
+        assert reason == (f"{topics.START_NOT_READY}waiting for /launchdiv/aero/modal_stiffness "
+                          "(aero_coupling panel)")
         other = modal_matrices(vehicle, modal_basis(vehicle.structure, 4), resolution="coarse")
         node._on_matrices(messages.modal_matrices_to_message(other))
         accepted, reason = node.start_sweep()
