@@ -59,6 +59,24 @@ viz_node:
     exaggeration: 50.0     # display scale of the deflection on the deformed axis
     decimation: 1          # publish the deformed axis every n-th state sample
 
+flight_plan_node:
+  ros__parameters:
+    flush_readers: []      # node names that must have every message this node published before it stops, waited for at most 10 s (read-only; launchdiv run and the launch file set [recorder])
+    config: ""             # vehicle YAML (read-only)
+    trajectory: ""         # trajectory CSV (read-only); empty: the sample's flight
+    points: 12             # about this many envelope flight times: 2 … 2000 (read-only)
+    resolution: coarse     # panel mesh resolution of the envelope's loads (read-only)
+    mach_step: 0.1         # spacing of the envelope's Mach grid: 0.01 … 0.5 (read-only)
+    real_time_factor: 0.0  # telemetry pace, × real time; 0 = as fast as possible: 0 … 1000 (read-only)
+    play_telemetry: true   # play the trajectory as telemetry after the envelope (read-only; false in flight: the vehicle's telemetry feeds the topic)
+    telemetry_readers: [flight_margin_node, recorder]  # node names whose telemetry subscription is waited for (at most 30 s) before playing (read-only)
+
+flight_margin_node:
+  ros__parameters:
+    flush_readers: []      # node names that must have every message this node published before it stops, waited for at most 10 s (read-only; launchdiv run and the launch file set [recorder])
+    alarm_threshold: 0.5   # the alarm turns on when the live margin λ_div/λ − 1 falls below this fraction: −1 … 1e6
+    telemetry_timeout: 1.0 # s of wall time without valid telemetry before the margin is STALE: 0.01 … 3600
+
 recorder:
   ros__parameters:
     out_dir: ""            # bag directory, must not exist (read-only); empty: rosbag2_<UTC>

@@ -25,7 +25,8 @@ from launchdiv_ros.nodes.registry import NODES, RECORDER, RESPONSE
 
 PACKAGE = "launchdiv_ros"
 # The nodes that read the vehicle file take `config`.
-READS_CONFIG = {"panel_loads_node", "modal_basis_node", "structural_response_node", "viz_node"}
+READS_CONFIG = {"panel_loads_node", "modal_basis_node", "structural_response_node", "viz_node",
+                "flight_plan_node"}
 
 
 def generate_launch_description() -> LaunchDescription:

@@ -84,6 +84,22 @@ def register(subparsers: Any) -> None:
                         "(default: $ROS_DOMAIN_ID, else 0)")
     p.add_argument("--timeout", type=float, default=600.0, metavar="S",
                    help="give up after this many seconds (default 600)")
+    p.add_argument("--trajectory", metavar="FLIGHT.csv", default=None,
+                   help="also the flight margin: compute the envelope along this trajectory, "
+                        "publish it latched, play its rows as telemetry at --real-time-factor "
+                        "(0: as fast as possible) to flight_margin_node, record it all")
+    p.add_argument("--points", type=int, default=None, metavar="N",
+                   help="with --trajectory: about N envelope flight times (default 12; "
+                        "launchdiv envelope's is 50)")
+    p.add_argument("--mach-step", type=float, default=None, metavar="DM",
+                   help="with --trajectory: the envelope's Mach grid spacing (default 0.1); its "
+                        "mesh is --resolution, coarse unless given")
+    p.add_argument("--alarm-threshold", type=float, default=None, metavar="M",
+                   help="with --trajectory: the alarm turns on below this margin λ_div/λ − 1 "
+                        "(default 0.5)")
+    p.add_argument("--telemetry-timeout", type=float, default=None, metavar="S",
+                   help="with --trajectory: seconds without telemetry before the margin is "
+                        "STALE (default 1)")
     p.add_argument("--json", action="store_true", help="print one JSON document")
     p.add_argument("--no-report", action="store_true",
                    help="do not write <out>/report/ (report.md and the figures) from the bag")
@@ -155,6 +171,24 @@ def check_arguments(args: argparse.Namespace, vehicle: Vehicle) -> None:
     if not (math.isfinite(args.timeout) and args.timeout > 0.0):
         raise InputError(f"--timeout = {args.timeout:g}: must be > 0 s")
     check_mach(vehicle.flight.mach, "flight.mach")
+    flight_options = {"--points": args.points, "--mach-step": args.mach_step,
+                      "--alarm-threshold": args.alarm_threshold,
+                      "--telemetry-timeout": args.telemetry_timeout}
+    if args.trajectory is None:
+        given = [option for option, value in flight_options.items() if value is not None]
+        if given:
+            raise InputError(f"{given[0]}: needs --trajectory")
+    else:
+        if args.points is not None and not 2 <= args.points <= limits.MAX_ENVELOPE_POINTS:
+            raise InputError(f"--points = {args.points}: must be between 2 and "
+                             f"{limits.MAX_ENVELOPE_POINTS}")
+        for option, value, bound in (("--mach-step", args.mach_step, limits.MACH_GRID_STEP),
+                                     ("--alarm-threshold", args.alarm_threshold,
+                                      limits.MARGIN_THRESHOLD),
+                                     ("--telemetry-timeout", args.telemetry_timeout,
+                                      limits.STALE_TIMEOUT_S)):
+            if value is not None:
+                _in_range(option, value, bound)
     # the modes and the meshes the nodes will build (validate's checks): a graph never starts
     # to fail in a node
     from launchdiv_ros.core.preflight import check_meshes, check_modes
@@ -204,6 +238,15 @@ def run(args: argparse.Namespace) -> int:
     vehicle = vehicle_at_mach(load_vehicle(config or _sample_path()), args.mach)
     namespace = topics.check_namespace(args.namespace)
     args.lambda_values = lambda_values_of(args.lambda_values)
+    flight_rows = 0
+    if args.trajectory is not None:
+        from launchdiv_ros.core.envelope import fraction_source
+        from launchdiv_ros.core.flight.trajectory import read_trajectory
+
+        args.trajectory = str(Path(args.trajectory).resolve())
+        planned = read_trajectory(args.trajectory)
+        fraction_source(vehicle, planned)  # a burning vehicle needs a propellant schedule
+        flight_rows = planned.row_count
     domain_id = domain_id_of(args)
     rosenv.prepare()
     from launchdiv_ros.runtime.supervisor import Domain, run_graph
@@ -230,7 +273,9 @@ def run(args: argparse.Namespace) -> int:
             lambda_values=args.lambda_values, alpha_deg=args.alpha_deg,
             real_time_factor=args.real_time_factor, resolution=args.resolution,
             stale_timeout=args.stale_timeout, sweep_tag=sweep_tag,
-            live_bridge=args.foxglove is not None, mach=args.mach, sim_time=args.sim_time)
+            live_bridge=args.foxglove is not None, mach=args.mach, sim_time=args.sim_time,
+            trajectory=args.trajectory, envelope_points=args.points, mach_step=args.mach_step,
+            alarm_threshold=args.alarm_threshold, telemetry_timeout=args.telemetry_timeout)
         # The server binds before anything is written: a port in use is bad input like any.
         if args.foxglove is not None:
             from launchdiv_ros.runtime.foxglove.live import LiveBridgeThread
@@ -267,7 +312,8 @@ def run(args: argparse.Namespace) -> int:
     bar = Progress("λ sweep", enabled=progress_enabled(json_output=args.json), unit="run")
     try:
         outcome = run_graph(domain, nodes, parameters, timeout_s=args.timeout, progress=bar,
-                            on_stop=[bar.close, *([live.stop] if live is not None else [])])
+                            on_stop=[bar.close, *([live.stop] if live is not None else [])],
+                            flight_rows=flight_rows)
     finally:
         domain.close()
     if outcome.outcome == "interrupted" and pool is not None:

@@ -45,6 +45,7 @@ DIAGNOSTIC_STATUS = "diagnostic_msgs/msg/DiagnosticStatus"
 DIAGNOSTIC_ARRAY = "diagnostic_msgs/msg/DiagnosticArray"
 JOINT_STATE = "sensor_msgs/msg/JointState"
 BOOL = "std_msgs/msg/Bool"
+FLOAT64 = "std_msgs/msg/Float64"
 
 
 # --- array layouts -------------------------------------------------------------------------
@@ -289,6 +290,27 @@ STRUCTURE_DIMS: tuple[str, str] = (
     "station", "x_m,mass_kg,rotary_inertia_kg_m2,flexural_rigidity_aft_N_m2")
 REFERENCE_DIMS: tuple[str] = ("reference_diameter_m,reference_area_m2,mach",)
 
+# --- the flight margin: the envelope before flight, telemetry, the live margin ----------------
+FLIGHT_ENVELOPE = "/launchdiv/flight/envelope"  # latched, flight_plan_node: the envelope table
+FLIGHT_CONDITION = "/launchdiv/flight/condition"  # telemetry: flight time, Mach, q (JointState)
+FLIGHT_STATUS = "/launchdiv/flight/status"  # flight_margin_node: one DiagnosticArray a telemetry
+FLIGHT_MARGIN = "/launchdiv/flight/margin"  # flight_margin_node: the margin alone (Float64)
+FLIGHT_ALARM = "/launchdiv/flight/alarm"  # latched, flight_margin_node: margin below threshold
+# FLIGHT_ENVELOPE dims: point × the columns of core.flight_margin.TABLE_FIELDS
+FLIGHT_ENVELOPE_DIMS: tuple[str, str] = (
+    "point", "time_s,mach,dynamic_pressure_pa,propellant_fraction,lambda_N,lambda_boundary_N,"
+             "lambda_div_criterion_N,transonic,reference_area_m2")
+# FLIGHT_CONDITION JointState.name: each quantity by name, its value in position (any order)
+FLIGHT_CONDITION_NAMES: tuple[str, ...] = ("flight_time_s", "mach", "dynamic_pressure_pa")
+FLIGHT_STATUS_NAME = "launchdiv/flight/margin"
+FLIGHT_STATUS_KEYS: tuple[str, ...] = (
+    "state", "time_s", "mach", "mach_planned", "dynamic_pressure_pa", "propellant_fraction",
+    "lambda_N", "lambda_div_N", "lambda_div_criterion_N", "margin", "margin_criterion",
+    "threshold", "telemetry_stamp_ns", "received", "bad_telemetry", "stale_periods")
+FLIGHT_STATE_STALE = "stale"  # no telemetry within the timeout
+FLIGHT_STATE_BAD = "bad_telemetry"  # a telemetry message that breaks its rules
+FLIGHT_STATE_NO_ENVELOPE = "no_envelope"  # telemetry before any envelope arrived
+
 # --- the contract table ------------------------------------------------------------------------
 # Every topic the graph publishes, once. The recorder and the live bridge subscribe to all of them
 # at start; the nodes take their QoS from here; docs/interfaces.md describes each field.
@@ -319,6 +341,17 @@ CONTRACT: dict[str, TopicSpec] = {spec.name: spec for spec in (
               "divergence_monitor_node", "True once a run of the sweep is unstable"),
     TopicSpec(VIZ_SURFACE, MARKER_ARRAY, LATCHED, "viz_node", "the mesh coloured by Cp"),
     TopicSpec(VIZ_DEFORMATION, MARKER_ARRAY, HISTORY, "viz_node", "the deformed axis"),
+    TopicSpec(FLIGHT_ENVELOPE, FLOAT64_MULTI_ARRAY, LATCHED, "flight_plan_node",
+              "the flight envelope: λ_div along the planned flight"),
+    TopicSpec(FLIGHT_CONDITION, JOINT_STATE, HISTORY, "flight_plan_node",
+              "telemetry: flight time, Mach number, dynamic pressure"),
+    TopicSpec(FLIGHT_STATUS, DIAGNOSTIC_ARRAY, HISTORY, "flight_margin_node",
+              "the live margin (or why none), one per telemetry message and stale period"),
+    TopicSpec(FLIGHT_MARGIN, FLOAT64, HISTORY, "flight_margin_node",
+              "the live margin λ_div/λ − 1 alone, for plotting tools"),
+    # every change of the alarm, as for UNSTABLE
+    TopicSpec(FLIGHT_ALARM, BOOL, QosSpec("reliable", "transient_local", STATUS_DEPTH),
+              "flight_margin_node", "True once the live margin fell below the threshold"),
     TopicSpec(AUTH, DIAGNOSTIC_STATUS, QosSpec("reliable", "transient_local", AUTH_DEPTH),
               ANY_NODE, "signed digests of every published message, heartbeats"),
 )}

@@ -38,10 +38,15 @@ MONITOR = NodeSpec("divergence_monitor_node", "divergence_monitor_node", "Diverg
 # The 3D view: waited for at the start, so it sees every run, but it reads the stream best effort
 # and never holds it back.
 VIZ = NodeSpec("viz_node", "viz_node", "VizNode", stream_reader=True)
+# The flight margin (launchdiv run --trajectory): the envelope and the planned flight as
+# telemetry, and the live margin; neither reads the response's stream.
+FLIGHT_PLAN = NodeSpec("flight_plan_node", "flight_plan_node", "FlightPlanNode")
+FLIGHT_MARGIN = NodeSpec("flight_margin_node", "flight_margin_node", "FlightMarginNode")
 RECORDER = NodeSpec("recorder", "recorder_node", "RecorderNode", stream_reader=True,
                     recorder=True)
 
-NODES: tuple[NodeSpec, ...] = (PANEL_LOADS, MODAL_BASIS, RESPONSE, MONITOR, VIZ, RECORDER)
+NODES: tuple[NodeSpec, ...] = (PANEL_LOADS, MODAL_BASIS, RESPONSE, MONITOR, VIZ, FLIGHT_PLAN,
+                               FLIGHT_MARGIN, RECORDER)
 # The node name of the live Foxglove bridge `launchdiv run --foxglove` starts in its own process.
 FOXGLOVE_BRIDGE = "launchdiv_foxglove_bridge"
 

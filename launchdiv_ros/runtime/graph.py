@@ -37,7 +37,15 @@ from typing import Any
 import yaml
 
 from launchdiv_ros.interfaces import auth, rosenv
-from launchdiv_ros.nodes.registry import FOXGLOVE_BRIDGE, NODES, RECORDER, RESPONSE, NodeSpec
+from launchdiv_ros.nodes.registry import (
+    FLIGHT_MARGIN,
+    FLIGHT_PLAN,
+    FOXGLOVE_BRIDGE,
+    NODES,
+    RECORDER,
+    RESPONSE,
+    NodeSpec,
+)
 
 RECORDER_OUT_PARAMETER = "out_dir"
 STOP_TIMEOUT_S = 15.0  # beyond a node's own flush bound (nodes._base.FLUSH_TIMEOUT_S)
@@ -76,6 +84,11 @@ def graph_parameters(
     sim_time: bool = False,
     autostart: bool = True,
     alpha_study: bool = True,
+    trajectory: str | None = None,
+    envelope_points: int | None = None,
+    mach_step: float | None = None,
+    alarm_threshold: float | None = None,
+    telemetry_timeout: float | None = None,
 ) -> dict[str, dict[str, Any]]:
     """Parameters of every node of a run, keyed by node name (None values are left out).
 
@@ -107,6 +120,16 @@ def graph_parameters(
         "divergence_monitor_node": {"stale_timeout": stale_timeout, "sweep_tag": sweep_tag},
         "viz_node": {"config": config, "resolution": resolution, "mach": flight_mach},
     }
+    if trajectory is not None:
+        parameters[FLIGHT_PLAN.name] = {
+            "config": config, "trajectory": str(trajectory),
+            "points": None if envelope_points is None else int(envelope_points),
+            "resolution": resolution,
+            "mach_step": None if mach_step is None else float(mach_step),
+            "real_time_factor": None if real_time_factor is None else float(real_time_factor)}
+        parameters[FLIGHT_MARGIN.name] = {
+            "alarm_threshold": None if alarm_threshold is None else float(alarm_threshold),
+            "telemetry_timeout": None if telemetry_timeout is None else float(telemetry_timeout)}
     if out_dir is not None:
         parameters[RECORDER.name] = {RECORDER_OUT_PARAMETER: str(out_dir)}
     if sim_time:

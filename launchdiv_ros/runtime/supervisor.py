@@ -68,6 +68,11 @@ class Supervisor:
         self.surface = False
         self.auth.subscribe(MarkerArray, topics.VIZ_SURFACE, self._on_surface,
                             topics.qos_profile(topics.VIZ_SURFACE))
+        # the live margin's account: telemetry messages the flight-margin node has taken
+        self.flight_received = 0
+        self.flight_statuses = 0
+        self.auth.subscribe(DiagnosticArray, topics.FLIGHT_STATUS, self._on_flight_status,
+                            topics.qos_profile(topics.FLIGHT_STATUS))
         self.streamed: dict[str, messages.Progress] = {}  # sweep id -> its end, as published
         self.auth.subscribe(DiagnosticStatus, topics.PROGRESS, self._on_progress,
                             topics.qos_profile(topics.PROGRESS))
@@ -80,6 +85,17 @@ class Supervisor:
             return
         if progress.state != topics.PROGRESS_RUN_DONE:
             self.streamed[progress.sweep_id] = progress
+
+    def _on_flight_status(self, msg: Any) -> None:
+        from launchdiv_ros.interfaces.flight import margin_status_from_message
+
+        try:
+            status = margin_status_from_message(msg)
+        except InputError as err:
+            self.node.get_logger().warning(f"skipped a flight status: {err}")
+            return
+        self.flight_statuses += 1
+        self.flight_received = max(self.flight_received, status.received)
 
     def response_alive(self, within_s: float) -> bool:
         """True when the response node sent a heartbeat in the last ``within_s`` seconds."""
@@ -246,10 +262,12 @@ class GraphRun:
 
 def run_graph(domain: Domain, nodes: Any, parameters: dict[str, dict[str, Any]], *,
               timeout_s: float, progress: Callable[[int, int], None] | None = None,
-              on_stop: Sequence[Callable[[], None]] = ()) -> GraphRun:
+              on_stop: Sequence[Callable[[], None]] = (), flight_rows: int = 0) -> GraphRun:
     """Start ``nodes`` (a ProcessGraph or an InProcessGraph of ``parameters``), supervise the
     sweep until its final verdict, stop the graph in order, then run ``on_stop`` (the live
-    bridge's stop). ``progress(done, total)``: the λ sweep's runs judged."""
+    bridge's stop). ``progress(done, total)``: the λ sweep's runs judged. ``flight_rows``: the
+    telemetry rows the flight plan plays; the graph stops only once the flight-margin node has
+    taken that many (each gets its status)."""
     supervisor = domain.supervisor
     watch = GraphWatch(supervisor.node, graph_node_names(parameters), domain.joined)
     run = GraphRun("complete", None)
@@ -301,6 +319,17 @@ def run_graph(domain: Domain, nodes: Any, parameters: dict[str, dict[str, Any]],
         while run.outcome == "complete" and time.monotonic() < end and \
                 not (supervisor.surface and len(supervisor.inputs) == 3):
             domain.spin_once()
+        # The flight: every telemetry row judged (its status received), within the timeout.
+        while run.outcome == "complete" and supervisor.flight_received < flight_rows:
+            domain.spin_once()
+            dead = nodes.dead()
+            if dead:
+                run.failure = "; ".join(d.describe() for d in dead)
+                run.outcome = "failed"
+            elif time.monotonic() > deadline:
+                run.failure = (f"the flight margin judged {supervisor.flight_received} of "
+                               f"{flight_rows} telemetry rows within --timeout {timeout_s:g} s")
+                run.outcome = "failed"
     except KeyboardInterrupt:
         run.outcome = "interrupted"
         run.failure = "interrupted"
