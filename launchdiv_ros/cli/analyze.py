@@ -3,7 +3,9 @@
 Exit codes: 0 the recomputed Δφ and λ_div agree with the monitor's recorded verdicts and the bag
 holds every sample of every run (t = i·Δt, i = 0..n, once each) and every run of every sweep,
 1 they disagree or something is missing (EXIT_DISAGREE; the run and its missing or extra indices
-are named), 2 a missing, corrupt or non-launchdiv bag (one line on stderr).
+are named; with the flight margin recorded, a live margin that its recomputation from the
+recorded envelope and telemetry does not reproduce, or a telemetry message without its status),
+2 a missing, corrupt or non-launchdiv bag (one line on stderr).
 """
 
 from __future__ import annotations
@@ -88,6 +90,15 @@ def run(args: argparse.Namespace) -> int:
         verdict = "agree" if s.agree else "NO: " + s.reason
         print(f"  sweep {label}: λ_div recomputed {_fmt(s.lambda_div_N, '.8g')} N, monitor "
               f"{_fmt(s.recorded_lambda_div_N, '.8g')} N: {verdict}")
+    flight = report.flight
+    if flight is not None:
+        low = ("no margin" if flight.minimum_margin is None else
+               f"minimum {flight.minimum_margin:.6g} at t = {flight.minimum_time_s:.6g} s")
+        verdict = "agree" if flight.agree else "NO: " + "; ".join(flight.disagreements)
+        print(f"  flight margin: {flight.answered}/{flight.telemetry} telemetry messages "
+              f"answered, {flight.margins} margins recomputed (largest relative difference "
+              f"{flight.max_relative_difference:.3g}), {flight.stale} stale, "
+              f"{flight.bad_telemetry} bad; {low}; alarm {flight.alarm}: {verdict}")
     for note in report.notes:
         print(f"  note: {note}")
     if report.judged_runs == 0:

@@ -14,7 +14,9 @@ They are compared with the monitor's last recorded verdicts on STATUS:
   every i = 0..n (n = ``core.response.step_count(time_step_s, end_time_s)``) exactly once, on
   the grid, none before the gust or beyond end_time. A stale run may lack a tail (its samples
   stopped) but nothing else. A run that fails this names its missing or extra indices;
-- a sweep agrees when both are bracketed or both not, and λ_div agrees within ``rtol·λ_div``.
+- a sweep agrees when both are bracketed or both not, and λ_div agrees within ``rtol·λ_div``;
+- a bag that records the flight margin: every live margin recomputed from the recorded envelope
+  and telemetry (launchdiv_ros.report.flight).
 
 The order of the messages does not matter: samples are kept under their frame_id and matched
 to their run_info once the whole bag is read (a sample may be recorded before its run_info:
@@ -130,6 +132,7 @@ class AnalysisReport:
     atol_rad: float
     rtol: float
     notes: tuple[str, ...] = field(default=())
+    flight: Any = None  # report.flight.FlightCheck of a bag that records the flight margin
 
     @property
     def judged_runs(self) -> int:
@@ -141,7 +144,8 @@ class AnalysisReport:
         """True when every run and every sweep agrees and at least one run was judged: a bag
         whose every run went stale holds no verdict, and no verdict is not agreement."""
         return (self.judged_runs > 0 and all(r.agree for r in self.runs)
-                and all(s.agree for s in self.sweeps))
+                and all(s.agree for s in self.sweeps)
+                and (self.flight is None or self.flight.agree))
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -154,6 +158,7 @@ class AnalysisReport:
             "runs": [r.to_dict() for r in self.runs],
             "sweeps": [s.to_dict() for s in self.sweeps],
             "notes": list(self.notes),
+            "flight": None if self.flight is None else self.flight.to_dict(),
         }
 
 
@@ -522,7 +527,16 @@ def analyze_bag(
     if not reader.complete and not reader.notes:
         notes.append("bag was not closed cleanly (no summary or no metadata.yaml): read to its "
                      "last flush")
+    from launchdiv_ros.report.flight import check_flight, read_flight, recorded_alarm
+
+    flight_record = read_flight(reader)
+    flight_check = None
+    if flight_record is not None:
+        notes.extend(flight_record.notes)
+        # the live margin is recomputed exactly: the angles' tolerance does not apply
+        flight_check = check_flight(flight_record, alarm=recorded_alarm(reader))
     return AnalysisReport(
+        flight=flight_check,
         bag=str(bag),
         complete_bag=reader.complete,
         message_count=reader.message_count,
