@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 import os
 from dataclasses import asdict, dataclass, field
+from pathlib import Path
 from typing import Any
 
 from launchdiv_ros.bag import BagReader
@@ -195,3 +196,69 @@ def recorded_alarm(bag: str | os.PathLike[str] | BagReader) -> bool | None:
     for item in TrustedReader.open(reader).messages([topics.FLIGHT_ALARM], decode=True):
         value = bool(item.message.data)
     return value
+
+
+#: Rows of the report's table of the live margin against flight time, at most.
+TABLE_ROWS = 20
+FIGURE = "fig_flight_envelope.png"
+
+
+def flight_section(record: FlightRecord, out_dir: str | os.PathLike[str]) -> tuple[list[str],
+                                                                                  str | None]:
+    """The report's flight-margin section (markdown lines) and its figure's file name (None
+    when not drawn): the envelope figure (plots.envelope) from the recorded table and
+    telemetry, and the live margin against flight time (about TABLE_ROWS rows evenly spaced in
+    the recorded answers, the minimum among them)."""
+    import numpy as np
+
+    lines = ["## Flight margin (live)", ""]
+    table = record.table
+    if table is None:
+        return [*lines, "No envelope recorded.", ""], None
+    answered = [s for _, s in record.statuses if s.state != topics.FLIGHT_STATE_STALE
+                and math.isfinite(s.time_s)]
+    live = record.margins()
+    minimum = min(live, key=lambda p: p[1]) if live else None
+    threshold = next((s.threshold for s in answered if math.isfinite(s.threshold)), math.nan)
+    name: str | None = FIGURE
+    try:
+        from launchdiv_ros.plots.envelope import plot_envelope_arrays
+
+        area = table.reference_area_m2
+        times = np.array([t.time_s for _, t in record.telemetry])
+        keep = np.isfinite(times)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            lam = table.lambda_N
+            plot_envelope_arrays(
+                table.time_s, table.lambda_boundary_N, table.lambda_criterion_N,
+                table.lambda_boundary_N / lam - 1.0, table.lambda_criterion_N / lam - 1.0,
+                table.transonic, times[keep],
+                np.array([t.dynamic_pressure_pa for _, t in record.telemetry])[keep] * area,
+                np.array([t.mach for _, t in record.telemetry])[keep], threshold, minimum,
+                "flight envelope and the telemetry's λ (grey: no aerodynamic method covers "
+                "the Mach number)", Path(out_dir) / FIGURE, row_label="λ = q·A_ref, telemetry")
+    except Exception as err:  # the table stands without its figure: say why
+        name = None
+        lines += [f"Figure not drawn: {type(err).__name__}: {err}", ""]
+    if name is not None:
+        lines += [f"![flight envelope]({name})", ""]
+    lines += [f"{len(record.telemetry)} telemetry messages, {len(answered)} answered, "
+              f"{len(live)} margins; alarm threshold {threshold:g}"
+              + ("" if minimum is None else
+                 f"; minimum live margin {minimum[1]:.4g} at t = {minimum[0]:.4g} s") + ".", "",
+              "| t (s) | Mach | q (Pa) | λ (N) | λ_div (N) | margin | state |",
+              "|---|---|---|---|---|---|---|"]
+    step = max(1, len(answered) // TABLE_ROWS)
+    chosen = answered[::step]
+    low = next((s for s in answered if minimum is not None and s.time_s == minimum[0]), None)
+    if low is not None and low not in chosen:
+        chosen = sorted([*chosen, low], key=lambda s: s.time_s)
+
+    def g(value: float, spec: str = ".5g") -> str:
+        return format(value, spec) if math.isfinite(value) else "—"
+
+    for s in chosen:
+        lines.append(f"| {g(s.time_s, '.4g')} | {g(s.mach, '.4g')} | "
+                     f"{g(s.dynamic_pressure_pa, '.4g')} | {g(s.lambda_N)} | "
+                     f"{g(s.lambda_div_N)} | {g(s.margin, '.4g')} | {s.state} |")
+    return [*lines, ""], name

@@ -237,8 +237,19 @@ def write_bag_report(bag: str | Path, out_dir: str | Path, *,
     own_pool = figure_pool(workers) if pool is None else None
     try:
         data = report_data_from_bag(bag)
-        return write_report(data, out_dir, progress=progress, workers=workers,
-                            pool=pool or own_pool)
+        files = write_report(data, out_dir, progress=progress, workers=workers,
+                             pool=pool or own_pool)
+        from launchdiv_ros.report.flight import flight_section, read_flight
+
+        record = read_flight(bag)
+        if record is not None:
+            # the flight margin of a run --trajectory: its figure and table after the paper's
+            lines, figure = flight_section(record, out_dir)
+            with files.markdown.open("a", encoding="utf-8") as out:
+                out.write("\n" + "\n".join(lines))
+            if figure is not None:
+                files.figures[figure] = Path(out_dir) / figure
+        return files
     finally:
         if own_pool is not None:
             own_pool.shutdown()
