@@ -83,7 +83,60 @@ analysis:
   end_time: auto
   compare_time: auto
   modes: 9
-  # brackets the criterion's lambda_div at this file's point (113.9 kN; the exact boundary, the
-  # verdict's, is a divergence at 120.6 kN)
+  # brackets the criterion's lambda_div at this file's point (114.0 kN; the exact boundary, the
+  # verdict's, is a divergence at 120.5 kN)
   lambda_sweep: {start: 100000.0, stop: 130000.0, step: 5000.0}   # N
   alpha_study_deg: [1.0, 2.0, 5.0]
+
+# What `launchdiv montecarlo` draws (docs/vehicle-config.md, `uncertainty`); every other command
+# ignores this section. Structure and loads only: the panel solve stays shared, a sample costs
+# milliseconds. Drawing geometry or flight.mach makes every sample solve its own panels.
+# Spans (structure.flexural_rigidity): 0-1 the glass nose, 2 and 5 the couplers at 0.75 m and
+# 1.50 m, 3-4 the payload tube, 6-12 the motor case.
+uncertainty:
+  parameters:
+    # The motor case, one 7075-T6 tube: E +-2 % and the wall 3.0 +-0.12 mm (I is proportional
+    # to t) move all its spans together, sigma about 4.5 %.
+    - field: structure.flexural_rigidity
+      elements: [6, 7, 8, 9, 10, 11, 12]
+      name: motor_case_EI
+      scale: {distribution: normal, sigma: 0.045}
+    - field: structure.flexural_rigidity
+      elements: [3, 4]
+      name: payload_tube_EI
+      scale: {distribution: normal, sigma: 0.045}
+    # The glass-fibre nose: a lay-up is known less well than a drawn tube.
+    - field: structure.flexural_rigidity
+      elements: [0, 1]
+      name: nose_EI
+      scale: {distribution: normal, sigma: 0.08}
+    # The bolted couplers: joint stiffness known to +-20 % at best, each on its own.
+    - field: structure.flexural_rigidity
+      elements: [2, 5]
+      per_element: true
+      name: coupler_EI
+      scale: {distribution: uniform, low: 0.8, high: 1.2}
+    # Every lumped mass +-3 % on its own (weighing and the lumping of the parts).
+    - field: structure.stations.mass
+      per_element: true
+      scale: {distribution: uniform, low: 0.97, high: 1.03}
+    # The propellant density (1800 +-15 kg/m3) moves every grain together, and the station
+    # masses and inertias that include it.
+    - field: structure.stations.propellant_mass
+      name: propellant_density
+      scale: {distribution: normal, sigma: 0.0083}
+    - field: structure.stations.rotary_inertia
+      scale: {distribution: normal, sigma: 0.05}
+    # The panel method against Barrowman and the flight data of similar vehicles: C_N_alpha
+    # +-5 %, the centre of pressure +-2 cm (a tenth of a calibre).
+    - field: loads.cn_alpha
+      scale: {distribution: normal, sigma: 0.05}
+    - field: loads.x_cp
+      shift: {distribution: normal, sigma: 0.02, low: -0.06, high: 0.06}   # m, aft +
+    # The dynamic pressure of the operating point (the speed and the air density): +-10 %.
+    - field: flight.reference_lambda
+      scale: {distribution: lognormal, sigma: 0.1}
+  correlations:
+    # Fin lift above the estimate raises C_N_alpha and moves the centre of pressure aft.
+    - between: [loads.cn_alpha, loads.x_cp]
+      coefficient: 0.5

@@ -113,7 +113,7 @@ def test_burnt_out_modes_equal_a_file_written_with_the_burnt_out_masses(sample, 
                                   zip(s.rotary_inertia, s.propellant_rotary_inertia,
                                       strict=True)]
     del stations["propellant_mass"], stations["propellant_rotary_inertia"]
-    del data["propulsion"]
+    del data["propulsion"], data["uncertainty"]  # the section draws the propellant too
     written = vehicle_from_mapping(data)
     assert not written.structure.has_propellant
     burnt = modal_basis(s.burnt_out, count=sample.analysis.modes)

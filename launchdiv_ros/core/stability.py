@@ -40,7 +40,7 @@ import scipy.optimize
 from numpy.typing import NDArray
 
 from launchdiv_ros.core.errors import InputError
-from launchdiv_ros.core.loads import StationLoads
+from launchdiv_ros.core.loads import ModalAeroMatrices, StationLoads
 from launchdiv_ros.core.response import ModalOperators, modal_operators
 
 if TYPE_CHECKING:
@@ -197,9 +197,14 @@ def boundary_of_operators(
         return _damped_boundary(operators, lam_max, scan_points, rtol)
     omega2_max = float(np.max(np.asarray(operators.frequencies)[keep] ** 2))
     a_norm = float(np.max(np.abs(np.asarray(operators.stiffness)[np.ix_(keep, keep)])))
+    # Ω² and A on the retained modes, formed once: assess runs a few hundred times a boundary
+    # (a Monte Carlo study runs thousands of boundaries), and the same sum diag(Ω²) + λA gives
+    # the same eigenvalues as stiffness_eigenvalues, bit for bit.
+    omega2_diag = np.diag(np.asarray(operators.frequencies)[keep] ** 2)
+    a_kept = np.asarray(operators.stiffness)[np.ix_(keep, keep)]
 
     def assess(lam: float) -> tuple[Kind | None, float, NDArray[np.complex128]]:
-        kappa = stiffness_eigenvalues(operators, lam, keep)
+        kappa = np.linalg.eigvals(omega2_diag + lam * a_kept).astype(complex)
         scale = max(omega2_max, lam * a_norm, float(np.max(np.abs(kappa))), 1e-300)
         kind, freq = _classify(kappa, scale)
         return kind, freq, kappa
@@ -399,6 +404,7 @@ def stability_boundary(
     scan_points: int = 2000,
     rtol: float = 1e-10,
     flight_speed: float | None = None,
+    matrices: ModalAeroMatrices | None = None,
 ) -> StabilityBoundary:
     """The exact stability boundary for a modal basis and station load slopes.
 
@@ -407,9 +413,11 @@ def stability_boundary(
     eigenvalue crosses zero, "flutter" when a complex pair crosses (without damping: two
     eigenvalues of Ω² + λA coalesce); ``lambda_N`` None (with ``reason``) when none is found up
     to λ_max. ``rtol``: relative tolerance on λ. ``flight_speed`` U∞ (m/s): with the aerodynamic
-    damping C = G yᵀ/U∞; None: without (C = 0, the paper's model).
+    damping C = G yᵀ/U∞; None: without (C = 0, the paper's model). ``matrices``: the
+    coupling's generalised aerodynamic matrices for A and C (None: the strip loads).
     """
     return boundary_of_operators(
-        modal_operators(basis, loads, flight_speed), lambda_max, scan_points=scan_points,
+        modal_operators(basis, loads, flight_speed, matrices), lambda_max,
+        scan_points=scan_points,
         rtol=rtol,
     )
