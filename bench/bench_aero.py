@@ -1,8 +1,9 @@
 """Benchmark of the panel solver: assembly, solve and their ratio to a plain LU solve.
 
-Run: ``.venv/bin/python bench/bench_aero.py [--quick]``. For the sample vehicle at each mesh
-resolution it prints the panel count, the unknowns actually solved (the y → −y half system),
-the assembly and solve times (best of several runs) and the ratio
+Run: ``.venv/bin/python bench/bench_aero.py [--quick]``. For the previous sample vehicle
+(test/data/legacy_sample_vehicle.yaml) at each mesh resolution it prints the panel count, the
+unknowns actually solved (the y → −y half system), the assembly and solve times (best of
+several runs) and the ratio
 (assembly + solve) / (numpy LU solve of a random dense matrix of P × P), measured in the same
 run so the machine's load cancels. Targets: default resolution ≥ 2000 panels in
 < 2 s, ratio ≤ 3. It then prints the memory model and how far the panel count goes in 8 GB.

@@ -1,7 +1,9 @@
 """Study: strip against panel coupling (docs/method.md §8).
 
-1. the sample: the exact boundary (λ and kind) with the strip and the panel coupling, without
-   and with the aerodynamic damping, on the coarse and the default mesh;
+1. the sample (config/sample_vehicle.yaml; docs/method.md §8 also keeps the previous sample's
+   figures from when this read test/data/legacy_sample_vehicle.yaml): the exact boundary
+   (λ and kind) with the strip and the panel coupling, without and with the aerodynamic
+   damping, on the coarse and the default mesh;
 2. the flared slender beam of test_aero_coupling: the strip and panel boundaries beside
    slender-body theory without and with its curvature term 2q S α′.
 

@@ -8,6 +8,9 @@
    fixed 15 ms and at the `auto` compare time;
 5. the exact boundary of the sample with and without the aerodynamic damping.
 
+"The sample" is the previous sample vehicle, test/data/legacy_sample_vehicle.yaml, as in
+docs/method.md §1–5.
+
     .venv/bin/python bench/bench_fidelity.py          (about a minute)
 """
 

@@ -8,7 +8,8 @@
 2. Where the TMM's time goes: model set-up, root isolation by the eigenvalue count, refinement
    on the determinant, shapes, normalisation; with the number of count and Δ evaluations.
 3. The same at 400 stations (all 800 modes), target ratio ≤ 1.5, and agreement with eigh.
-4. The sample vehicle's 9 modes (10 stations): target under 10 ms.
+4. The previous sample vehicle's 9 modes (test/data/legacy_sample_vehicle.yaml, 10 stations):
+   target under 10 ms.
 
     .venv/bin/python bench/bench_modes.py
 """

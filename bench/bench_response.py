@@ -1,8 +1,9 @@
 """Benchmark: a 100-point λ sweep with the loads and the modes already computed.
 
-Target: under 0.5 s for the whole sweep, on the sample vehicle's panel loads and TMM
-modes (computed once, before the clock starts). Also prints, from the same run, the measured
-order of the held-load error and what it does to λ_div at Δt = 1 ms.
+Target: under 0.5 s for the whole sweep, on the previous sample vehicle's
+(test/data/legacy_sample_vehicle.yaml) panel loads and TMM modes (computed once, before the
+clock starts). Also prints, from the same run, the measured order of the held-load error and
+what it does to λ_div at Δt = 1 ms.
 
     .venv/bin/python bench/bench_response.py
 """

@@ -1,7 +1,8 @@
 """Benchmarks of the ROS 2 service, figures printed from this run.
 
-1. ``launchdiv run`` end to end on the sample vehicle: wall time with separate processes (target
-   < 10 s) and with --single-process; the verdict must equal the offline sweep.
+1. ``launchdiv run`` end to end on the previous sample vehicle
+   (test/data/legacy_sample_vehicle.yaml): wall time with separate processes (target < 10 s)
+   and with --single-process; the verdict must equal the offline sweep.
 2. Streaming: the response node at 10,000 samples/s (Δt = 1e-4 s, real_time_factor 1) with 100
    stations for 10 s of simulated time, one process per node (response, monitor, recorder); counts
    in the monitor (samples judged, lost) and in the bag, the achieved rate, and each process's

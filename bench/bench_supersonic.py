@@ -1,7 +1,8 @@
 """Benchmark of the supersonic panel solver: assembly + marching solve against a dense LU.
 
-Run: ``.venv/bin/python bench/bench_supersonic.py [--quick] [--study]``. For the sample vehicle
-at M = 2 and each mesh resolution it prints the panel and triangle counts, the unknowns (every
+Run: ``.venv/bin/python bench/bench_supersonic.py [--quick] [--study]``. For the previous
+sample vehicle (test/data/legacy_sample_vehicle.yaml, as in docs/supersonic.md) at M = 2 and
+each mesh resolution it prints the panel and triangle counts, the unknowns (every
 vertex unknown of the full model, N, and the rows the y → −y half model solves), the block
 structure, the influence evaluations by kind, the times (best of a few fresh solves, the
 kernels compiled first; the discretisation — triangles, clones, control points — depends on

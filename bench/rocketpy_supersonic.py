@@ -1,4 +1,5 @@
-"""RocketPy's Barrowman C_Nα and x_cp of the sample vehicle at supersonic Mach numbers.
+"""RocketPy's Barrowman C_Nα and x_cp of the previous sample vehicle (the geometry of
+test/data/legacy_sample_vehicle.yaml) at supersonic Mach numbers.
 
 Run once (needs the ``validation`` extra: ``pip install -e ".[validation]"``):
 ``.venv/bin/python bench/rocketpy_supersonic.py``. The numbers are written into
