@@ -5,7 +5,7 @@ divergence sweep and reads its verdict, then, given a recorded bag, reads it as 
 DataFrames. Run it from the repository:
 
     .venv/bin/python examples/api_walkthrough.py                      # the sample vehicle
-    .venv/bin/python examples/api_walkthrough.py --resolution coarse --lambda 36000,38000,40000
+    .venv/bin/python examples/api_walkthrough.py --resolution coarse --lambda 100000,110000,120000
     .venv/bin/python examples/api_walkthrough.py --bag runs/<run>/bag --json
 
 Every number is SI (m, kg, N, rad/s; angles in rad but α0 in deg). ``--json`` prints the key

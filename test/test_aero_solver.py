@@ -1,4 +1,4 @@
-"""Panel solver against closed forms (physics.md §6): sphere, 6:1 spheroid, Göthert rule.
+"""Panel solver against closed forms (docs/conventions.md §6): sphere, 6:1 spheroid, Göthert rule.
 
 Coarse meshes only (each solve well under a second). Tolerances are stated per check and were
 set from the measured discretisation error with a margin of about 1.5–2.
@@ -28,7 +28,7 @@ from launchdiv_ros.core.errors import InputError, MeshError, UnsupportedError
 
 
 def spheroid_constants(a: float, b: float) -> tuple[float, float]:
-    """k₁, k₂ of the prolate spheroid x²/a² + r²/b² = 1 (physics.md §6)."""
+    """k₁, k₂ of the prolate spheroid x²/a² + r²/b² = 1 (docs/conventions.md §6)."""
     e = math.sqrt(1.0 - (b / a) ** 2)
     log = math.log((1.0 + e) / (1.0 - e))
     alpha0 = 2.0 * (1.0 - e * e) / e**3 * (log / 2.0 - e)
@@ -50,7 +50,7 @@ def polar_angle(mesh, centre: float) -> np.ndarray:
     return np.arccos(np.clip(c[:, 0] / np.linalg.norm(c, axis=1), -1.0, 1.0))
 
 
-def test_spheroid_constants_match_physics_md():
+def test_spheroid_constants_match_the_closed_forms():
     k1, k2 = spheroid_constants(6.0, 1.0)
     assert k1 == pytest.approx(0.045183, abs=2e-6)
     assert k2 == pytest.approx(0.917123, abs=2e-6)

@@ -23,7 +23,7 @@ from launchdiv_ros.cli import main
 ROOT = Path(__file__).resolve().parents[1]
 SAMPLE = ROOT / "config" / "sample_vehicle.yaml"
 EXAMPLE = ROOT / "examples" / "api_walkthrough.py"
-LAMBDAS = "36000,38000,40000"
+LAMBDAS = "100000,110000,120000"  # brackets the sample's coarse λ_div (111.7 kN)
 
 
 @pytest.fixture(scope="module")

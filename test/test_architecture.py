@@ -89,6 +89,7 @@ MAY_IMPORT: dict[str, set[str]] = {
     "study": {"core", "study"},
     "cli": {"core", "interfaces", "bag", "plots", "report", "runtime", "study", "cli"},
     "api": {"core", "interfaces", "bag", "report", "api"},
+    "testing": {"core", "interfaces", "runtime", "testing"},
 }
 
 
@@ -205,14 +206,15 @@ def test_one_registry_of_nodes_behind_setup_the_graph_and_the_launch_file() -> N
     assert "registry" in launch
 
 
-def test_nothing_outside_test_points_outside_the_repository() -> None:
+def test_nothing_points_outside_the_repository() -> None:
     listed = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True,
                             check=True).stdout.split()
     outside = ("../shared", "shared/reference", "physics.md")
     offenders = []
     for name in listed:
-        if name.startswith("test/") or not name.endswith((".py", ".md", ".yaml", ".json",
-                                                          ".toml", ".cfg", ".txt")):
+        # this file names the words it looks for
+        if name == "test/test_architecture.py" or not name.endswith(
+                (".py", ".md", ".yaml", ".json", ".toml", ".cfg", ".txt")):
             continue
         text = (ROOT / name).read_text(errors="replace")
         offenders += [f"{name}: {word}" for word in outside if word in text]

@@ -1,4 +1,5 @@
-"""Barrowman's estimate (launchdiv_ros.core.aero.barrowman) against physics.md §6 and RocketPy."""
+"""Barrowman's estimate (launchdiv_ros.core.aero.barrowman) against docs/conventions.md §6
+and RocketPy."""
 
 from __future__ import annotations
 
@@ -15,7 +16,7 @@ from launchdiv_ros.core.io import load_vehicle
 SAMPLE = str(Path(__file__).resolve().parent / "data" / "legacy_sample_vehicle.yaml")
 
 
-def test_worked_example_of_physics_md():
+def test_worked_example_of_the_conventions():
     """d = 0.1, a = 0.2, b = 0.1, s = 0.1, X_R = 0.1, N = 4: 9.4932 per rad (7.1199 without K)."""
     estimate = fin_set(4, 0.2, 0.1, 0.1, 0.1, 0.0, 0.1, 0.05)
     assert estimate.cn_alpha == pytest.approx(9.4932, abs=5e-5)
@@ -52,7 +53,7 @@ def test_sample_vehicle_matches_rocketpy():
     assert nose.cn_alpha == pytest.approx(2.0, rel=1e-12)
     s_base = math.pi * 0.08**2
     assert nose.x_cp == pytest.approx(0.64 - nose_volume("tangent_ogive", 0.64, 0.08) / s_base)
-    assert nose.x_cp == pytest.approx(0.466 * 0.64, rel=0.01)  # physics.md: ≈ 0.466 L
+    assert nose.x_cp == pytest.approx(0.466 * 0.64, rel=0.01)  # docs/conventions.md: ≈ 0.466 L
     both = total(parts)
     assert both.cn_alpha == pytest.approx(10.967909, rel=1e-6)
     assert both.x_cp == pytest.approx(2.932312, rel=1e-6)

@@ -1,5 +1,5 @@
 """Transfer matrix method of the lumped free-free beam, checked against closed forms and the
-independent lumped finite-element eigen-solve (physics.md §2)."""
+independent lumped finite-element eigen-solve (docs/conventions.md §2)."""
 
 from __future__ import annotations
 
@@ -32,7 +32,7 @@ def random_structure(rng: np.random.Generator, n: int, inertia: str = "positive"
 
 def uniform_structure(n: int, length: float = 3.0, mass_per_length: float = 20.0,
                       rigidity: float = 4e5) -> Structure:
-    """N equal lumps at segment centres: m = m̄L/N, J = m (L/N)²/12 (physics.md §2)."""
+    """N equal lumps at segment centres: m = m̄L/N, J = m (L/N)²/12 (docs/conventions.md §2)."""
     seg = length / n
     x = (np.arange(n) + 0.5) * seg
     m = mass_per_length * seg

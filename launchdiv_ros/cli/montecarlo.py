@@ -78,7 +78,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Draw N vehicles from the vehicle file's uncertainty section, run each "
                     "(exact stability boundary and slope criterion at the flight point) on Dask "
                     "distributed, and report the distribution of λ and of the margin, "
-                    "P(margin < 0) and P(margin < threshold) with Clopper–Pearson 95 %% "
+                    "P(margin < 0) and P(margin < threshold) with Clopper–Pearson 95 % "
                     "intervals, and the inputs the margin is most sensitive to (Spearman).")
     add_config_argument(p, optional=True)
     p.add_argument("--samples", type=_integer(1, limits.MAX_MONTE_CARLO_SAMPLES, "samples"),

@@ -1,6 +1,6 @@
 """A sweep by request, over ROS: the response node's parameter and start services, one rule.
 
-The protocol (docs/interfaces.md, "Services"): set the response node's parameters with its
+The protocol (docs/interfaces.md, "A sweep by request"): set the response node's parameters with its
 standard parameter services (rcl_interfaces ``set_parameters``, or ``set_parameters_atomically``
 when a refusal must leave every value as it was), read them with ``get_parameters``, call its
 ``start`` (std_srvs/Trigger), which answers the sweep id or says why it refuses; a refusal whose

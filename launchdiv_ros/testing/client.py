@@ -1,6 +1,6 @@
 """Request/reply sweeps over ROS with standard interfaces, and a graph a test owns.
 
-The protocol (docs/interfaces.md, "Services": a sweep by request): set the response node's
+The protocol (docs/interfaces.md, "A sweep by request"): set the response node's
 parameters with its standard ``set_parameters`` service (rcl_interfaces/srv/SetParameters:
 ``lambda_values`` N, ``alpha_deg`` deg), call its ``start`` service (std_srvs/Trigger), which
 answers with the sweep id or says why it refuses, then read the monitor's verdict on the latched
