@@ -226,7 +226,8 @@ def test_run_trajectory_end_to_end_analyze_and_replay(tmp_path) -> None:
         launchdiv("run", str(VEHICLE), "--trajectory", str(TRAJECTORY),
                   "--real-time-factor", "50", "--resolution", "coarse", "--points", "8",
                   "--alarm-threshold", str(SAMPLE_MINIMUM + 1.0), "--out", str(out),
-                  "--no-report", "--json"),
+                  # the run's own limit below the test's: a stall ends with its reason
+                  "--no-report", "--json", "--timeout", "240"),
         env=env, capture_output=True, text=True, timeout=300)
     wall = time.monotonic() - started
     assert proc.returncode == 0, proc.stderr[-3000:]

@@ -144,10 +144,11 @@ def _children(pid: int) -> dict[int, str]:
 
 
 def _start_slow_run(out: Path) -> subprocess.Popen:
-    # real-time factor 0.01: each 18 ms run takes 1.8 s of wall time
+    # real-time factor 0.002: each 18 ms run takes 9 s of wall time, so the signal a test sends
+    # once the bag holds data lands mid-sweep even when the recorder's first chunk is late
     return subprocess.Popen(
         launchdiv("run", str(SAMPLE), "--out", str(out), "--lambda", *LAMBDAS,
-                  "--real-time-factor", "0.01", "--stale-timeout", "0.5", *COMMON),
+                  "--real-time-factor", "0.002", "--stale-timeout", "0.5", *COMMON),
         env=rh.isolated_env(fresh_domain()), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
         text=True,
     )
@@ -283,8 +284,13 @@ def test_another_graph_is_a_node_name_seen_more_often_than_this_run_started_it()
     )
 
     recording = graph_node_names(graph.graph_parameters("v.yaml", "/tmp/x"))
-    assert set(recording.values()) == {1} and len(recording) == 7  # 5 computing + recorder + us
-    ours = list(recording)
+    # 5 computing nodes, the recorder and us once; the flight nodes (a run along a trajectory
+    # only) not at all, so one seen in the domain is another graph's
+    assert sorted(name for name, n in recording.items() if n == 0) == ["flight_margin_node",
+                                                                        "flight_plan_node"]
+    ours = [name for name, n in recording.items() if n == 1]
+    assert len(ours) == 7
+    assert foreign_graph_nodes([*ours, "flight_margin_node"], recording) == ["flight_margin_node"]
     assert foreign_graph_nodes([*ours, "talker", "talker"], recording) == []
     assert foreign_graph_nodes(ours[:2], recording) == []  # ours not discovered yet: no conflict
     assert foreign_graph_nodes([*ours, "structural_response_node", SUPERVISOR_NAME],

@@ -37,6 +37,8 @@ class ReportData:
     absent: why an item is None or empty, by field name ("structure", "basis", "loads",
     "surface", "sweep", "responses", "alpha_runs", "boundary"), in the source's words (e.g. "the
     bag holds no /launchdiv/viz/surface message"); the report says it under the figure.
+    flight: the live flight margin of a run along a trajectory (report.flight.FlightRecord), or
+    None when the source holds none.
     """
 
     title: str
@@ -50,6 +52,7 @@ class ReportData:
     boundary: Any | None = None
     notes: tuple[str, ...] = ()
     absent: dict[str, str] = field(default_factory=dict)
+    flight: Any | None = None
 
 
 # --- from in-process results ------------------------------------------------------------------

@@ -71,6 +71,8 @@ def read_flight(bag: str | os.PathLike[str] | BagReader) -> FlightRecord | None:
                                         flight.margin_status_from_message(item.message)))
         except (InputError, AttributeError, TypeError) as err:
             record.notes.append(f"{item.topic} at {item.log_time_ns} ns: {err}")
+    if not (record.envelopes or record.telemetry or record.statuses or record.notes):
+        return None  # the recorder lists every contract topic; a run without a flight has none
     record.notes.extend(n for n in trusted.notes() if "holds no graph key" not in n)
     return record
 

@@ -239,11 +239,14 @@ def report_data_from_bag(bag: str | Path, *, title: str | None = None,
         except (InputError, ValueError, ArithmeticError, np.linalg.LinAlgError) as err:
             absent["boundary"] = f"the stability boundary could not be computed ({why(err)})"
             notes.append(absent["boundary"])
+    from launchdiv_ros.report.flight import read_flight
+
     return ReportData(
         title=title or f"Aeroelastic divergence of {vehicle_name or 'the recorded vehicle'}",
         source=f"bag {Path(bag)} ({reader.message_count} messages)",
         structure=structure, basis=basis, loads=loads, surface=surface, sweep=sweep_obj,
         alpha_runs=alpha_runs, boundary=boundary, notes=tuple(notes), absent=absent,
+        flight=read_flight(reader),
     )
 
 

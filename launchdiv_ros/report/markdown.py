@@ -87,8 +87,17 @@ def write_report(data: ReportData, out_dir: str | Path, *,
     # the markdown lists the figures in the paper's order whatever order they were drawn in
     figures = {name: figures[name] for name, _ in FIGURES if name in figures}
     missing = {name: missing[name] for name, _ in FIGURES if name in missing}
+    text = render_markdown(data, figures, missing)
+    if data.flight is not None:
+        from launchdiv_ros.report.flight import flight_section
+
+        # the flight margin of a run along a trajectory: its figure and table after the paper's
+        lines, figure = flight_section(data.flight, out)
+        text += "\n" + "\n".join(lines)
+        if figure is not None:
+            figures[figure] = out / figure
     markdown = out / "report.md"
-    markdown.write_text(render_markdown(data, figures, missing), encoding="utf-8")
+    markdown.write_text(text, encoding="utf-8")
     return ReportFiles(markdown, figures, missing)
 
 
@@ -237,19 +246,8 @@ def write_bag_report(bag: str | Path, out_dir: str | Path, *,
     own_pool = figure_pool(workers) if pool is None else None
     try:
         data = report_data_from_bag(bag)
-        files = write_report(data, out_dir, progress=progress, workers=workers,
-                             pool=pool or own_pool)
-        from launchdiv_ros.report.flight import flight_section, read_flight
-
-        record = read_flight(bag)
-        if record is not None:
-            # the flight margin of a run --trajectory: its figure and table after the paper's
-            lines, figure = flight_section(record, out_dir)
-            with files.markdown.open("a", encoding="utf-8") as out:
-                out.write("\n" + "\n".join(lines))
-            if figure is not None:
-                files.figures[figure] = Path(out_dir) / figure
-        return files
+        return write_report(data, out_dir, progress=progress, workers=workers,
+                            pool=pool or own_pool)
     finally:
         if own_pool is not None:
             own_pool.shutdown()
