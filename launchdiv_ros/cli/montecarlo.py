@@ -1,23 +1,19 @@
-"""``launchdiv montecarlo CONFIG --samples N [--seed S] [--scheduler ADDRESS] [--workers K]
-[--threshold M] [--out DIR] [--json] [--plot F.png]`` and
-``launchdiv montecarlo --replay-sample K --out DIR``.
+"""``launchdiv montecarlo CONFIG --samples N [--seed S] [--trajectory FLIGHT.csv [--points P]
+[--refine R]] [--scheduler ADDRESS] [--workers K] [--threshold M] [--out DIR] [--json]
+[--plot F.png]`` and ``launchdiv montecarlo --replay-sample K --out DIR``.
 
 Draws N vehicles from the vehicle file's ``uncertainty`` section, runs each (the exact stability
-boundary, the verdict's, and the slope criterion over the file's λ sweep, at the flight point)
-on Dask (an embedded local cluster, or ``--scheduler``'s), and reports the distribution of λ and
-of the margin, P(margin < 0) and P(margin < threshold) with Clopper–Pearson intervals, and the
-inputs ranked by their rank correlation with the margin. ``--out`` records every sample
-(``samples.parquet``), the summary and the vehicle file; ``--replay-sample`` recomputes one
-sample from such a folder and checks it bit for bit.
+boundary, the verdict's, and the slope criterion over the file's λ sweep, at the flight point;
+with ``--trajectory``, the whole flight envelope, the margin the smallest over its computed
+points) on Dask (an embedded local cluster, or ``--scheduler``'s), and reports the distribution
+of λ and of the margin, P(margin < 0) and P(margin < threshold) with Clopper–Pearson intervals,
+and the inputs ranked by their rank correlation with the margin. ``--out`` records every sample
+(``samples.parquet``), the summary, the vehicle file and the trajectory; ``--replay-sample``
+recomputes one sample from such a folder and checks it bit for bit.
 
 Exit codes: 0; 2 for bad input (one line, nothing written); 1 when any sample failed (every
 file is still written, the failed samples listed with their inputs: statistics over the rest
 are conditional on success, which a review must not take for the whole answer).
-
-No ``--trajectory`` yet: the flight envelope (a trajectory's points) needs a core
-``flight_envelope``, which this branch does not have. It plugs in at
-core.montecarlo.analyse_sample (the margin the smallest over the points, the loads at each
-point's Mach shared like the flight point's are); the option is added with it.
 """
 
 from __future__ import annotations
@@ -36,9 +32,11 @@ from launchdiv_ros.cli.common import add_config_argument, json_text, output_dir,
 from launchdiv_ros.core import limits
 from launchdiv_ros.core.aero.mesh import RESOLUTION_PRESETS
 from launchdiv_ros.core.errors import InputError, printable
+from launchdiv_ros.core.montecarlo import DEFAULT_ENVELOPE_POINTS, DEFAULT_ENVELOPE_REFINE
 from launchdiv_ros.core.response import DEFAULT_METHOD, METHODS
 
 if TYPE_CHECKING:
+    from launchdiv_ros.core.flight.trajectory import Trajectory
     from launchdiv_ros.core.montecarlo import StudySummary
     from launchdiv_ros.core.vehicle import Vehicle
     from launchdiv_ros.study.engine import RunInfo
@@ -92,6 +90,17 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--workers", type=_integer(0, 256, "workers"), default=None, metavar="K",
                    help="worker processes of the local cluster (default: the cores this process "
                         "may use); 0 runs every sample in this process, without Dask")
+    p.add_argument("--trajectory", default=None, metavar="FLIGHT.csv",
+                   help="run each sample's whole flight envelope along this trajectory (launchdiv "
+                        "trajectory's CSV); the margin is the smallest over its computed points")
+    p.add_argument("--points", type=_integer(2, limits.MAX_ENVELOPE_POINTS, "flight times"),
+                   default=None, metavar="P",
+                   help="about P flight times a sample (the characteristic times always among "
+                        f"them; default {DEFAULT_ENVELOPE_POINTS}); with --trajectory")
+    p.add_argument("--refine", type=_integer(0, 50, "refinement evaluations"), default=None,
+                   metavar="R",
+                   help="golden-section evaluations of each sample's smallest margin (default "
+                        f"{DEFAULT_ENVELOPE_REFINE}); with --trajectory")
     p.add_argument("--threshold", type=_percent, default=None, metavar="M",
                    help="also report P(margin < M), M in percent")
     p.add_argument("--out", type=output_dir, default=None, metavar="DIR",
@@ -155,12 +164,19 @@ def run(args: argparse.Namespace) -> int:
     if args.scheduler is not None and args.workers is not None and args.workers != 0:
         raise InputError("--workers sizes the local cluster; an existing cluster (--scheduler) "
                          "has its own workers")
+    if args.trajectory is None and (args.points is not None or args.refine is not None):
+        raise InputError(f"{'--points' if args.points is not None else '--refine'}: applies "
+                         "to a study along a flight; give --trajectory FLIGHT.csv")
     vehicle, data = _read(args.config)
     if vehicle.uncertainty is None:
         raise InputError(f"{printable(args.config, 200)}: has no uncertainty section; a Monte "
                          "Carlo study draws the inputs it lists (docs/vehicle-config.md)")
+    trajectory, flight_bytes = (None, None) if args.trajectory is None \
+        else _read_trajectory(args.trajectory)
+    flight_digest = None if flight_bytes is None else hashlib.sha256(flight_bytes).hexdigest()
     shown = progress_enabled(json_output=args.json)
-    with Progress("panel solve", enabled=shown, unit="row") as solve, \
+    with Progress("panel solve" if trajectory is None else "panel solves (Mach grid)",
+                  enabled=shown, unit="row" if trajectory is None else "Mach") as solve, \
             Progress("Monte Carlo", enabled=shown, unit="sample") as bar:
         study = run_montecarlo(
             vehicle, args.samples, seed=args.seed, scheduler=args.scheduler,
@@ -168,7 +184,9 @@ def run(args: argparse.Namespace) -> int:
             aero_damping=args.aero_damping, threshold_percent=args.threshold,
             batch_size=args.batch_size, progress=bar.callback, solve_progress=solve.callback,
             settings={"source": Path(args.config).name,
-                      "source_sha256": hashlib.sha256(data).hexdigest()})
+                      "source_sha256": hashlib.sha256(data).hexdigest()},
+            trajectory=trajectory, points=args.points, refine=args.refine,
+            trajectory_sha256=flight_digest)
     plan, summary = study.plan, study.summary
     # Everything is built, and checked for non-finite numbers, before any file is written.
     text = json_text(summary.document())
@@ -184,7 +202,8 @@ def run(args: argparse.Namespace) -> int:
         from launchdiv_ros.study.records import sample_table, write_study
 
         written = write_study(args.out, table=sample_table(plan, study.run.results),
-                              summary_text=text + "\n", vehicle_bytes=data)
+                              summary_text=text + "\n", vehicle_bytes=data,
+                              trajectory_bytes=flight_bytes)
     if figure is not None:
         _write_file(args.plot, figure)
     _report_timing(study.run.info)
@@ -202,6 +221,13 @@ def run(args: argparse.Namespace) -> int:
               file=sys.stderr)
         return 1
     return 0
+
+
+def _read_trajectory(path: str) -> tuple[Trajectory, bytes]:
+    """The trajectory and the very bytes it was parsed from (recorded as trajectory.csv)."""
+    from launchdiv_ros.core.flight.trajectory import read_trajectory_bytes
+
+    return read_trajectory_bytes(path)
 
 
 def _write_file(path: Path, data: bytes) -> None:
@@ -243,7 +269,12 @@ def _print_summary(summary: StudySummary) -> None:
     criterion = doc["lambda_div_criterion_N"]
     print(_stats("slope criterion λ_div", criterion, "N")
           + (f"; not bracketed in {criterion['unbracketed']}" if criterion["unbracketed"] else ""))
-    print(_stats("margin, exact boundary", doc["margin"], "%"))
+    where = doc["minimum_at"]
+    print(_stats("margin, exact boundary" + ("" if where is None else
+                                             ", smallest over the envelope"), doc["margin"], "%"))
+    if where is not None:
+        print(_stats("  at flight time", where["time_s"], "s"))
+        print(_stats("  at Mach", where["mach"], "-"))
     for key, label in (("probability_margin_below_zero", "P(margin < 0)"),
                        ("probability_margin_below_threshold", None)):
         p = doc[key]

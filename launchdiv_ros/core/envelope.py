@@ -67,6 +67,8 @@ DEFAULT_THRESHOLD = 0.5
 CRITERION_SCAN_LOW = 0.02
 CRITERION_SCAN_HIGH = 50.0
 CRITERION_SCAN_POINTS = 80
+#: The criterion's reason at a point whose solver leaves the criterion out.
+CRITERION_LEFT_OUT = "not computed (the criterion was left out of this envelope)"
 #: The basis of the headline minimum: the exact boundary, as the verdict of launchdiv divergence.
 BASIS_BOUNDARY = "stability_boundary"
 BASIS_CRITERION = "criterion"
@@ -266,18 +268,27 @@ class EnvelopeSolver:
 
     ``lambda_max`` (N) is the upper end of the boundary's search, fixed for the solver so that
     λ_div at a condition does not depend on which λ asked for it.
+
+    ``criterion`` False leaves the slope criterion out of :meth:`lambda_div` (its λ None, its
+    reason saying so): it costs as much as the boundary at every point, and a Monte Carlo
+    sample, whose margin is the boundary's, needs it at its minimum only
+    (:meth:`with_criterion`). ``loads_table`` replaces the solver's own Mach grid (one seeded
+    with shared node solutions, or transforming the loads).
     """
 
     def __init__(self, vehicle: Vehicle, *, lambda_max: float, resolution: str = "default",
                  mach_step: float = DEFAULT_MACH_STEP, method: Method = DEFAULT_METHOD,
                  aero_damping: bool | None = None,
-                 loads_solver: Callable[..., StationLoads] | None = None) -> None:
+                 loads_solver: Callable[..., StationLoads] | None = None,
+                 criterion: bool = True, loads_table: MachLoadsTable | None = None) -> None:
         self.vehicle = vehicle
         self.lambda_max = limits.LAMBDA_N.check("lambda_max", float(lambda_max))
         self.method = method
         self.aero_damping = (vehicle.analysis.aero_damping if aero_damping is None
                              else bool(aero_damping))
-        self.loads = MachLoadsTable(vehicle, resolution, mach_step, solver=loads_solver)
+        self.criterion = bool(criterion)
+        self.loads = loads_table if loads_table is not None else MachLoadsTable(
+            vehicle, resolution, mach_step, solver=loads_solver)
         self._modes: dict[float, StateModes] = {}
         self.mode_solves: dict[float, int] = {}
         self._results: dict[tuple[float | None, ...], LambdaDiv] = {}
@@ -360,20 +371,34 @@ class EnvelopeSolver:
         state = self.modes(f)
         check_inputs(state.basis, loads)
         boundary = stability_boundary(state.basis, loads, self.lambda_max, flight_speed=speed)
-        alpha0 = math.radians(self.vehicle.flight.alpha_deg)
         b = boundary.lambda_N
-        scale = b if b is not None and b > 0.0 else self.lambda_max / 10.0
-        analysis = self.vehicle.analysis
-        root = criterion_root(
-            state.basis, loads, alpha0, analysis.time_step, state.end_time, state.compare_time,
-            self.method, lambda_low=CRITERION_SCAN_LOW * scale,
-            lambda_high=CRITERION_SCAN_HIGH * scale, points=CRITERION_SCAN_POINTS,
-            flight_speed=speed)
-        result = LambdaDiv(m, f, speed, False, None, b, boundary.kind, root.lambda_div,
-                           root.reason, state.compare_time, state.first_elastic_rad_s,
+        result = LambdaDiv(m, f, speed, False, None, b, boundary.kind, None,
+                           CRITERION_LEFT_OUT, state.compare_time, state.first_elastic_rad_s,
                            method.name, self.lambda_max)
+        if self.criterion:
+            result = self._with_criterion(result, loads, state)
         self._results[key] = result
         return result
+
+    def with_criterion(self, result: LambdaDiv) -> LambdaDiv:
+        """``result`` (one of :meth:`lambda_div`'s) with the slope criterion's λ_div, computed
+        now when the solver left it out (from the same cached loads and modes)."""
+        if result.transonic or result.criterion_reason != CRITERION_LEFT_OUT:
+            return result
+        return self._with_criterion(result, self.loads.loads_at(result.mach),
+                                    self.modes(result.propellant_fraction))
+
+    def _with_criterion(self, result: LambdaDiv, loads: StationLoads,
+                        state: StateModes) -> LambdaDiv:
+        b = result.lambda_boundary_N
+        scale = b if b is not None and b > 0.0 else self.lambda_max / 10.0
+        root = criterion_root(
+            state.basis, loads, math.radians(self.vehicle.flight.alpha_deg),
+            self.vehicle.analysis.time_step, state.end_time, state.compare_time, self.method,
+            lambda_low=CRITERION_SCAN_LOW * scale, lambda_high=CRITERION_SCAN_HIGH * scale,
+            points=CRITERION_SCAN_POINTS, flight_speed=result.flight_speed_m_s)
+        return replace(result, lambda_criterion_N=root.lambda_div,
+                       criterion_reason=root.reason)
 
     @property
     def propellant_states(self) -> int:
@@ -562,6 +587,12 @@ def _minimum(points: Sequence[EnvelopePoint], basis: str) -> EnvelopeMinimum:
                            div, borders)
 
 
+def boundary_minimum(points: Sequence[EnvelopePoint]) -> EnvelopeMinimum:
+    """The exact boundary's smallest margin over the computed points (every field None when
+    no point has a boundary)."""
+    return _minimum(points, BASIS_BOUNDARY)
+
+
 def headline_minimum(points: Sequence[EnvelopePoint]) -> EnvelopeMinimum:
     """The exact boundary's smallest margin; the criterion's when no point has a boundary."""
     found = _minimum(points, BASIS_BOUNDARY)
@@ -584,6 +615,12 @@ def threshold_crossing(points: Sequence[EnvelopePoint], threshold: float,
             return ThresholdCrossing(threshold, p.time_s, p.mach, value, last_above)
         last_above = p.time_s
     return ThresholdCrossing(threshold, None, None, None, None)
+
+
+def search_limit(vehicle: Vehicle, trajectory: Trajectory) -> float:
+    """The boundary's search limit ``flight_envelope`` takes by default along ``trajectory``
+    (N)."""
+    return _lambda_max(vehicle, trajectory)
 
 
 def _lambda_max(vehicle: Vehicle, trajectory: Trajectory) -> float:
@@ -654,6 +691,8 @@ def flight_envelope(
     progress: Callable[[int, int], None] | None = None,
     aero_progress: Callable[[int, int], None] | None = None,
     loads_solver: Callable[..., StationLoads] | None = None,
+    criterion: bool = True,
+    loads_table: MachLoadsTable | None = None,
 ) -> Envelope:
     """The envelope of ``vehicle`` along ``trajectory``.
 
@@ -667,7 +706,9 @@ def flight_envelope(
     10 times the largest λ of the flight, the file's sweep and its reference λ).
     ``progress(done, total)`` counts evaluated points; ``aero_progress`` the panel solves of the
     Mach grid, all made before the first point. ``loads_solver`` replaces the panel method
-    (tests). Raises InputError (ConfigError) on a rule broken.
+    (tests). ``criterion`` False and ``loads_table``: see :class:`EnvelopeSolver` (without the
+    criterion, a flight on which no point has a boundary has no minimum to refine). Raises
+    InputError (ConfigError) on a rule broken.
     """
     count = int(points)
     if not 2 <= count <= limits.MAX_ENVELOPE_POINTS:
@@ -678,7 +719,8 @@ def flight_envelope(
     search = _lambda_max(vehicle, trajectory) if lambda_max is None else float(lambda_max)
     solver = EnvelopeSolver(vehicle, lambda_max=search, resolution=resolution,
                             mach_step=mach_step, method=method, aero_damping=aero_damping,
-                            loads_solver=loads_solver)
+                            loads_solver=loads_solver, criterion=criterion,
+                            loads_table=loads_table)
     if times is None:
         chosen = flight_times(trajectory, fractions.at_rows, count, mach_edges())
     else:

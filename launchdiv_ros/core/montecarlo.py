@@ -13,9 +13,22 @@ loop) gets bit-identical results for a given seed: each sample runs with one BLA
 (a threaded LU splits its sums differently with the thread count) and depends on nothing but
 the plan and its index.
 
-The flight point is the vehicle file's (flight.mach, flight.reference_lambda). A flight envelope
-(a trajectory's points) plugs in at :func:`analyse_sample`: the loads at each point's Mach are
-shared inputs like the one point's today, and a sample's margin is the smallest over the points.
+The flight point is the vehicle file's (flight.mach, flight.reference_lambda). With a trajectory
+(:class:`EnvelopePlan`) a sample runs the whole flight envelope of core.envelope on its own
+vehicle instead: the same flight times for every sample (the envelope's characteristic times
+and a few fill times, chosen once from the trajectory), a golden-section refinement of the
+smallest margin between its neighbours, and the sample's margin is the smallest exact-boundary
+margin over the computed points (a point no aerodynamic method covers is not computed), with
+the time, the Mach number and the propellant fraction where it lies. The station loads of the
+Mach grid are shared inputs, solved once for the study, when no input changes the outline; a
+sample's ``loads.*`` draws are applied to every interpolated loads, as to the flight point's.
+Along a trajectory q(t) comes from the trajectory, not from flight.reference_lambda: a *scale*
+drawn on flight.reference_lambda scales q(t) over the whole flight (one factor: a trajectory
+prediction's errors of density and speed are systematic over an ascent, and λ_div does not
+depend on q, so the factor moves every margin and never where the minimum lies); a shift, and
+any draw of flight.mach or flight.speed_of_sound (the trajectory gives both), is refused. The
+slope criterion is computed at the sample's minimum only: at every point it would double a
+sample's cost for a number the margin does not use.
 
 :class:`StudySummary` is the study's result with a JSON-ready ``document()``: the distribution
 of the boundary, of the criterion's λ_div and of the margin, the probability that the margin is
@@ -30,6 +43,7 @@ import struct
 import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -38,10 +52,18 @@ from threadpoolctl import threadpool_limits
 
 from launchdiv_ros.core import statistics
 from launchdiv_ros.core.errors import ConfigError, InputError, printable
-from launchdiv_ros.core.perturbation import AERO, STRUCTURE, perturbed_loads, perturbed_mapping
+from launchdiv_ros.core.perturbation import (
+    AERO,
+    SCALE,
+    STRUCTURE,
+    Target,
+    perturbed_loads,
+    perturbed_mapping,
+)
 from launchdiv_ros.core.response import DEFAULT_METHOD
 
 if TYPE_CHECKING:
+    from launchdiv_ros.core.flight.trajectory import Trajectory
     from launchdiv_ros.core.loads import StationLoads
     from launchdiv_ros.core.modal import ModalBasis
     from launchdiv_ros.core.uncertainty import UncertaintyModel
@@ -55,6 +77,62 @@ MARGIN_BASIS = "stability_boundary"
 LISTED_FAILURES = 1000
 
 
+#: Flight times of a sample's envelope unless told (the characteristic times of the sample's
+#: trajectory are nine, kept past this count) and the refinement's evaluations: a sample's
+#: minimum lands within 2e-4 of the 50-point envelope's on the sample (docs/method.md §7).
+DEFAULT_ENVELOPE_POINTS = 10
+DEFAULT_ENVELOPE_REFINE = 6
+#: Fields a trajectory gives, which a sample along it therefore cannot draw.
+ALONG_TRAJECTORY_REFUSED = {
+    "flight.mach": "the Mach number along a trajectory is the trajectory's",
+    "flight.speed_of_sound": "the flight speed along a trajectory is the trajectory's (its "
+                             "speed, else the standard atmosphere at its altitude)",
+}
+Q_SCALE_FIELD = "flight.reference_lambda"
+
+
+@dataclass(frozen=True, eq=False)
+class EnvelopePlan:
+    """The flight a study's samples run along, and what every sample shares on it.
+
+    Attributes:
+        trajectory: the flight (q(t), M(t), …; core.flight.trajectory).
+        points: the flight times asked for (core.flight.flight_times keeps every
+            characteristic time past it). times: the flight times every sample evaluates, s.
+            reasons: why each was chosen.
+        refine: golden-section evaluations of each sample's smallest margin.
+        lambda_max: the boundary's search limit, N, the same for every sample (the nominal
+            envelope's: 10 × the largest λ of the flight, the sweep and the reference λ).
+        mach_step: the Mach grid's spacing.
+        nodes: the node solutions of the Mach grid over the flight's Mach range (None when
+            an input changes the outline: each sample solves its own grid then).
+        source, sha256: the trajectory file's name and digest (recorded in the summary).
+    """
+
+    trajectory: Trajectory
+    points: int
+    times: tuple[float, ...]
+    reasons: tuple[str, ...]
+    refine: int
+    lambda_max: float
+    mach_step: float
+    nodes: dict[float, StationLoads] | None
+    source: str = ""
+    sha256: str | None = None
+
+    def document(self) -> dict[str, Any]:
+        return {"trajectory": self.source, "trajectory_sha256": self.sha256,
+                "points_requested": self.points, "times_s": list(self.times),
+                "reasons": list(self.reasons),
+                "refine_evaluations": self.refine, "lambda_max_N": self.lambda_max,
+                "mach_step": self.mach_step,
+                "shared_mach_nodes": None if self.nodes is None else sorted(self.nodes),
+                "margin_over": "the computed envelope points (a Mach number no aerodynamic "
+                               "method covers is not computed)",
+                "q_scale": f"a scale drawn on {Q_SCALE_FIELD} scales q(t) over the whole "
+                           "flight"}
+
+
 @dataclass(frozen=True, eq=False)
 class StudyPlan:
     """Everything a sample needs, built once and shared by every worker.
@@ -66,6 +144,7 @@ class StudyPlan:
         loads: the nominal station loads when no input changes the geometry or the Mach
             number (else None: each sample solves its own panels).
         basis: the nominal modal basis when no input changes the structure (else None).
+        envelope: the flight every sample runs along (None: the file's flight point).
     """
 
     vehicle: Vehicle
@@ -75,6 +154,7 @@ class StudyPlan:
     aero_damping: bool | None = None
     loads: StationLoads | None = None
     basis: ModalBasis | None = None
+    envelope: EnvelopePlan | None = None
 
     @property
     def model(self) -> UncertaintyModel:
@@ -84,15 +164,23 @@ class StudyPlan:
     @property
     def panel_solve_per_sample(self) -> bool:
         """True when every sample solves its own panels (a geometry or Mach input)."""
+        if self.envelope is not None:
+            return self.envelope.nodes is None
         return self.loads is None
 
 
 def make_plan(vehicle: Vehicle, seed: int, *, resolution: str = "default",
               method: str = DEFAULT_METHOD, aero_damping: bool | None = None,
-              progress: Callable[[int, int], None] | None = None) -> StudyPlan:
+              progress: Callable[[int, int], None] | None = None,
+              trajectory: Trajectory | None = None, points: int = DEFAULT_ENVELOPE_POINTS,
+              refine: int = DEFAULT_ENVELOPE_REFINE, mach_step: float | None = None,
+              trajectory_sha256: str | None = None) -> StudyPlan:
     """The :class:`StudyPlan` of ``vehicle`` (which must carry an uncertainty section): the
-    shared panel loads (``progress(done, total)``: their influence rows) and modal basis
-    computed here, once, with one BLAS thread as every sample is."""
+    shared panel loads (``progress(done, total)``: their influence rows, or with a trajectory
+    the Mach grid's node solves) and modal basis computed here, once, with one BLAS thread as
+    every sample is. With ``trajectory`` every sample runs the envelope along it at about
+    ``points`` flight times with ``refine`` refinement evaluations (see the module
+    docstring); ``mach_step``: the Mach grid's spacing (default core.aero.mach_grid's)."""
     from launchdiv_ros.core.aero import station_loads
     from launchdiv_ros.core.modal import modal_basis
     from launchdiv_ros.core.pipeline import flight_speed_of
@@ -101,11 +189,16 @@ def make_plan(vehicle: Vehicle, seed: int, *, resolution: str = "default",
         raise InputError(f"{printable(vehicle.source or vehicle.name, 200)}: has no uncertainty "
                          "section; a Monte Carlo study draws the inputs it lists "
                          "(docs/vehicle-config.md)")
-    flight_speed_of(vehicle, aero_damping)  # refuses the damping at Mach 0 before any work
     for drawn in vehicle.uncertainty.inputs:
         if drawn.name in COLUMNS:
             raise ConfigError(f"uncertainty.parameters[{drawn.parameter}].name", drawn.name,
                               "is a column of the sample table already; choose another name")
+    if trajectory is not None:
+        envelope = _envelope_plan(vehicle, trajectory, points, refine, resolution, mach_step,
+                                  trajectory_sha256, progress)
+        return StudyPlan(vehicle, int(seed), resolution, method, aero_damping, None, None,
+                         envelope)
+    flight_speed_of(vehicle, aero_damping)  # refuses the damping at Mach 0 before any work
     stages = vehicle.uncertainty.stages
     with threadpool_limits(1):
         loads = None if AERO in stages else station_loads(vehicle, resolution=resolution,
@@ -115,10 +208,58 @@ def make_plan(vehicle: Vehicle, seed: int, *, resolution: str = "default",
     return StudyPlan(vehicle, int(seed), resolution, method, aero_damping, loads, basis)
 
 
+def _envelope_plan(vehicle: Vehicle, trajectory: Trajectory, points: int, refine: int,
+                   resolution: str, mach_step: float | None, sha256: str | None,
+                   progress: Callable[[int, int], None] | None) -> EnvelopePlan:
+    """The flight times, the search limit and (no outline drawn) the Mach grid's node solves
+    over every Mach number the flight passes between its first and last evaluated time."""
+    from launchdiv_ros.core import limits
+    from launchdiv_ros.core.aero.mach_grid import DEFAULT_MACH_STEP, MachLoadsTable
+    from launchdiv_ros.core.envelope import fraction_source, mach_edges, search_limit, snap_mach
+    from launchdiv_ros.core.flight.flight_times import flight_times
+
+    assert vehicle.uncertainty is not None
+    for drawn in vehicle.uncertainty.inputs:
+        where = f"uncertainty.parameters[{drawn.parameter}].field"
+        if drawn.field in ALONG_TRAJECTORY_REFUSED:
+            raise ConfigError(where, drawn.field, "cannot be drawn along a trajectory "
+                              f"(--trajectory): {ALONG_TRAJECTORY_REFUSED[drawn.field]}")
+        if drawn.field == Q_SCALE_FIELD and drawn.target.mode != SCALE:
+            raise ConfigError(where, drawn.field, "takes only scale along a trajectory "
+                              "(--trajectory): the drawn factor scales q(t) over the flight, "
+                              "and a shift in N has no meaning where λ changes by orders of "
+                              "magnitude")
+    count = int(points)
+    if not 2 <= count <= limits.MAX_ENVELOPE_POINTS:
+        raise InputError(f"--points = {points}: must be in [2, {limits.MAX_ENVELOPE_POINTS}]")
+    evaluations = int(refine)
+    if not 0 <= evaluations <= 50:
+        raise InputError(f"--refine = {refine}: must be in [0, 50]")
+    step = DEFAULT_MACH_STEP if mach_step is None else float(mach_step)
+    fractions = fraction_source(vehicle, trajectory)  # refuses a burning vehicle with no schedule
+    chosen = flight_times(trajectory, fractions.at_rows, count, mach_edges())
+    times = tuple(c.time_s for c in chosen)
+    nodes = None
+    if AERO not in vehicle.uncertainty.stages:
+        table = MachLoadsTable(vehicle, resolution, step)
+        # Every row between the first and the last evaluated time: a refinement may land
+        # anywhere between two evaluated times, whichever point is a sample's minimum.
+        inside = (trajectory.time >= times[0]) & (trajectory.time <= times[-1])
+        machs = [snap_mach(float(np.interp(t, trajectory.time, trajectory.mach)))
+                 for t in times] + [snap_mach(float(m)) for m in trajectory.mach[inside]]
+        with threadpool_limits(1):
+            table.prefetch(machs, progress)
+        nodes = table.solved
+    return EnvelopePlan(trajectory, count, times, tuple(c.reason for c in chosen), evaluations,
+                        search_limit(vehicle, trajectory), step, nodes,
+                        Path(trajectory.source).name if trajectory.source else "", sha256)
+
+
 #: The outputs of a sample, in the sample table's column order (NaN or None where not found).
 OUTPUTS = ("lambda_boundary_N", "boundary_kind", "margin_percent", "lambda_div_criterion_N",
            "criterion_margin_percent", "lambda_max_N", "reference_lambda_N",
-           "first_elastic_rad_s", "cn_alpha_per_rad", "x_cp_m", "x_cg_m", "compare_time_s")
+           "first_elastic_rad_s", "cn_alpha_per_rad", "x_cp_m", "x_cg_m", "compare_time_s",
+           "minimum_time_s", "minimum_mach", "minimum_propellant_fraction", "points_computed")
 
 #: Every column of the sample table but the inputs (which follow "error").
 COLUMNS = ("sample", "status", "error", *OUTPUTS)
@@ -134,7 +275,15 @@ class SampleResult:
     (the slope criterion over the file's λ sweep; NaN: not bracketed), criterion_margin_percent,
     lambda_max_N (the boundary's search limit), reference_lambda_N (λ_ref, N),
     first_elastic_rad_s, cn_alpha_per_rad (the vehicle's C_Nα), x_cp_m, x_cg_m (m from the
-    nose tip), compare_time_s (the criterion's t_compare).
+    nose tip), compare_time_s (the criterion's t_compare); minimum_time_s (s),
+    minimum_mach, minimum_propellant_fraction: where the margin was taken (at the flight
+    point: NaN, flight.mach, NaN), points_computed: the flight times with a result (1 at the
+    flight point).
+
+    Along a trajectory every output but lambda_max_N and points_computed is the sample's at
+    its minimum: the boundary, the criterion and the modes of that flight time, its λ = q·A_ref
+    as reference_lambda_N (with no boundary at any point: NaN, and reference_lambda_N the
+    largest λ of the computed points, which a censored sample's margin is counted against).
     """
 
     index: int
@@ -153,6 +302,10 @@ class SampleResult:
     x_cp_m: float = math.nan
     x_cg_m: float = math.nan
     compare_time_s: float = math.nan
+    minimum_time_s: float = math.nan
+    minimum_mach: float = math.nan
+    minimum_propellant_fraction: float = math.nan
+    points_computed: float = math.nan
 
     @property
     def ok(self) -> bool:
@@ -201,6 +354,8 @@ def _analyse(plan: StudyPlan, values: FloatArray, index: int) -> dict[str, Any]:
         warnings.simplefilter("ignore")
         vehicle = vehicle_from_mapping(perturbed_mapping(model.nominal, changes),
                                        source=f"{plan.vehicle.source}#sample{index}")
+    if plan.envelope is not None:
+        return _analyse_envelope(plan, plan.envelope, vehicle, changes)
     loads = plan.loads if plan.loads is not None else station_loads(
         vehicle, resolution=plan.resolution)
     loads = perturbed_loads(loads, changes)
@@ -225,7 +380,72 @@ def _analyse(plan: StudyPlan, values: FloatArray, index: int) -> dict[str, Any]:
         "x_cp_m": loads.x_cp,
         "x_cg_m": vehicle.structure.centre_of_mass,
         "compare_time_s": float(report.compare_time),
+        "minimum_mach": float(vehicle.flight.mach),
+        "points_computed": 1.0,
     }
+
+
+def q_scale(changes: Sequence[tuple[Target, float]]) -> float:
+    """The product of the factors drawn on flight.reference_lambda: q(t)'s along a
+    trajectory (1 when none is drawn)."""
+    factor = 1.0
+    for where, drawn in changes:
+        if where.path == Q_SCALE_FIELD:
+            factor *= drawn
+    return factor
+
+
+def _analyse_envelope(plan: StudyPlan, flight: EnvelopePlan, vehicle: Vehicle,
+                      changes: Sequence[tuple[Target, float]]) -> dict[str, Any]:
+    from dataclasses import replace
+
+    from launchdiv_ros.core.aero.mach_grid import MachLoadsTable
+    from launchdiv_ros.core.envelope import boundary_minimum, flight_envelope, margin
+
+    table = MachLoadsTable(vehicle, plan.resolution, flight.mach_step, nodes=flight.nodes,
+                           transform=lambda loads: perturbed_loads(loads, changes))
+    trajectory = flight.trajectory
+    factor = q_scale(changes)
+    if factor != 1.0:
+        trajectory = replace(trajectory, dynamic_pressure=trajectory.dynamic_pressure * factor)
+    envelope = flight_envelope(vehicle, trajectory, times=flight.times, refine=flight.refine,
+                               lambda_max=flight.lambda_max, resolution=plan.resolution,
+                               mach_step=flight.mach_step, method=plan.method,
+                               aero_damping=plan.aero_damping, criterion=False,
+                               loads_table=table)
+    computed = [p for p in envelope.points if not p.transonic]
+    if not computed:
+        raise InputError("no evaluated flight time has a Mach number an aerodynamic method "
+                         "covers: nothing to assess")
+    outputs: dict[str, Any] = {"lambda_max_N": float(flight.lambda_max),
+                               "points_computed": float(len(computed))}
+    lowest = boundary_minimum(envelope.points)
+    if lowest.margin is None:  # no boundary up to λ_max anywhere: a censored sample
+        outputs["reference_lambda_N"] = max(p.lambda_N for p in computed)
+        return outputs
+    point = next(p for p in envelope.points
+                 if p.time_s == lowest.time_s and p.margin_boundary == lowest.margin)
+    result = envelope.solver.with_criterion(point.result)
+    state = envelope.solver.modes(point.propellant_fraction)
+    loads = table.loads_at(point.mach)
+    outputs.update({
+        "lambda_boundary_N": _nan(result.lambda_boundary_N),
+        "boundary_kind": result.boundary_kind,
+        "margin_percent": 100.0 * lowest.margin,
+        "lambda_div_criterion_N": _nan(result.lambda_criterion_N),
+        "criterion_margin_percent": math.nan if result.lambda_criterion_N is None
+        else 100.0 * _nan(margin(result.lambda_criterion_N, point.lambda_N)),
+        "reference_lambda_N": float(point.lambda_N),
+        "first_elastic_rad_s": _nan(result.first_elastic_rad_s),
+        "cn_alpha_per_rad": loads.total_cn_alpha,
+        "x_cp_m": loads.x_cp,
+        "x_cg_m": state.structure.centre_of_mass,
+        "compare_time_s": _nan(result.compare_time_s),
+        "minimum_time_s": _nan(point.time_s),
+        "minimum_mach": float(point.mach),
+        "minimum_propellant_fraction": float(point.propellant_fraction),
+    })
+    return outputs
 
 
 def _sample(plan: StudyPlan, index: int) -> SampleResult:
@@ -292,6 +512,8 @@ class StudySummary:
         sensitivity: (input name, Spearman ρ with the margin), by |ρ| descending;
         sensitivity_noise: the |ρ| that independent inputs stay below at 95 %.
         inputs: the inputs' documents. settings: the analysis options and the source.
+        minimum_at: along a trajectory, the distributions of the time (s), the Mach number and
+            the propellant fraction of each sample's minimum (None at the flight point).
     """
 
     vehicle: str
@@ -313,6 +535,7 @@ class StudySummary:
     inputs: tuple[dict[str, Any], ...] = ()
     settings: dict[str, Any] = field(default_factory=dict)
     margin_basis: str = MARGIN_BASIS
+    minimum_at: dict[str, statistics.Summary] | None = None
 
     def document(self) -> dict[str, Any]:
         """The JSON document of ``launchdiv montecarlo --json`` (SI units; margins in percent).
@@ -328,7 +551,10 @@ class StudySummary:
             "lambda_div_criterion_N": {**self.lambda_div_criterion.document(),
                                        "unbracketed": self.criterion_unbracketed},
             "margin": {"basis": self.margin_basis, "unit": "percent",
-                       **self.margin.document()},
+                       "over": "flight point" if self.minimum_at is None
+                       else "envelope minimum", **self.margin.document()},
+            "minimum_at": None if self.minimum_at is None else {
+                key: value.document() for key, value in self.minimum_at.items()},
             "censored": self.censored,
             "probability_margin_below_zero": self.below_zero.document(),
             "probability_margin_below_threshold": threshold,
@@ -374,7 +600,13 @@ def summarise_study(plan: StudyPlan, results: Sequence[SampleResult], *,
             "modes": plan.vehicle.analysis.modes,
             "compare_time_rule": plan.vehicle.analysis.compare_time_rule,
             "lambda_sweep_N": list(plan.vehicle.analysis.lambda_values),
-            "reference_lambda_N": plan.vehicle.flight.reference_lambda}
+            "reference_lambda_N": plan.vehicle.flight.reference_lambda,
+            "envelope": None}
+    minimum_at = None
+    if plan.envelope is not None:
+        base.update(reference_lambda_N=None, envelope=plan.envelope.document())
+        minimum_at = {key: statistics.summarise([getattr(r, f"minimum_{key}") for r in found])
+                      for key in ("time_s", "mach", "propellant_fraction")}
     return StudySummary(
         vehicle=plan.vehicle.name,
         samples=len(ordered),
@@ -395,4 +627,5 @@ def summarise_study(plan: StudyPlan, results: Sequence[SampleResult], *,
         failed_count=len(broken),
         inputs=tuple(plan.model.document()),
         settings={**base, **(settings or {})},
+        minimum_at=minimum_at,
     )

@@ -41,6 +41,7 @@ from launchdiv_ros.core.montecarlo import SampleResult, StudyPlan, analyse_batch
 from launchdiv_ros.core.response import DEFAULT_METHOD
 
 if TYPE_CHECKING:
+    from launchdiv_ros.core.flight.trajectory import Trajectory
     from launchdiv_ros.core.montecarlo import StudySummary
     from launchdiv_ros.core.vehicle import Vehicle
 
@@ -48,6 +49,9 @@ if TYPE_CHECKING:
 #: balance the workers' ends) and at most MAX_BATCH samples (a few seconds).
 BATCHES_PER_WORKER = 8
 MAX_BATCH = 200
+#: A sample along a trajectory runs a dozen or more boundaries (a few tenths of a second): a
+#: smaller batch keeps the progress moving and the workers' ends balanced.
+MAX_ENVELOPE_BATCH = 10
 #: How long to wait for an existing scheduler to answer and to show a worker, s.
 CONNECT_TIMEOUT_S = 10.0
 #: The largest local cluster: a process per worker, each with its own interpreter (~150 MB).
@@ -108,10 +112,11 @@ def available_cores() -> int:
 
 def batch_size_for(plan: StudyPlan, samples: int, workers: int) -> int:
     """Samples a task: 1 when each solves its own panels, else about samples/(8 × workers),
-    between 1 and MAX_BATCH."""
+    between 1 and MAX_BATCH (MAX_ENVELOPE_BATCH along a trajectory)."""
     if plan.panel_solve_per_sample:
         return 1
-    return max(1, min(MAX_BATCH, math.ceil(samples / (BATCHES_PER_WORKER * max(1, workers)))))
+    largest = MAX_BATCH if plan.envelope is None else MAX_ENVELOPE_BATCH
+    return max(1, min(largest, math.ceil(samples / (BATCHES_PER_WORKER * max(1, workers)))))
 
 
 def _batches(samples: int, size: int) -> list[tuple[int, int]]:
@@ -314,14 +319,23 @@ def run_montecarlo(vehicle: Vehicle, samples: int, *, seed: int = 0,
                    aero_damping: bool | None = None, threshold_percent: float | None = None,
                    batch_size: int | None = None, settings: dict[str, Any] | None = None,
                    progress: Callable[[int, int], None] | None = None,
-                   solve_progress: Callable[[int, int], None] | None = None) -> Study:
+                   solve_progress: Callable[[int, int], None] | None = None,
+                   trajectory: Trajectory | None = None, points: int | None = None,
+                   refine: int | None = None, trajectory_sha256: str | None = None) -> Study:
     """A whole study of ``vehicle`` (which carries an uncertainty section): the shared inputs,
     ``samples`` samples (see :func:`run_study`), the summary (margins in percent,
     ``threshold_percent`` too). ``settings`` adds entries to the summary's settings (the
     source file's name and digest, say); ``progress(done, total)`` counts finished samples,
-    ``solve_progress`` the shared panel solve's influence rows."""
+    ``solve_progress`` the shared panel solve's influence rows (the Mach grid's node solves
+    with a trajectory). With ``trajectory`` each sample runs the envelope along it at about
+    ``points`` flight times and ``refine`` refinement evaluations (core.montecarlo)."""
     from launchdiv_ros.core import limits
-    from launchdiv_ros.core.montecarlo import make_plan, summarise_study
+    from launchdiv_ros.core.montecarlo import (
+        DEFAULT_ENVELOPE_POINTS,
+        DEFAULT_ENVELOPE_REFINE,
+        make_plan,
+        summarise_study,
+    )
     from launchdiv_ros.core.uncertainty import check_seed
 
     if isinstance(samples, bool) or not isinstance(samples, int) or \
@@ -337,7 +351,11 @@ def run_montecarlo(vehicle: Vehicle, samples: int, *, seed: int = 0,
     if scheduler is not None:
         check_address(scheduler)
     plan = make_plan(vehicle, check_seed(seed), resolution=resolution, method=method,
-                     aero_damping=aero_damping, progress=solve_progress)
+                     aero_damping=aero_damping, progress=solve_progress,
+                     trajectory=trajectory,
+                     points=DEFAULT_ENVELOPE_POINTS if points is None else points,
+                     refine=DEFAULT_ENVELOPE_REFINE if refine is None else refine,
+                     trajectory_sha256=trajectory_sha256)
     run = run_study(plan, samples, scheduler=scheduler, workers=workers, batch_size=batch_size,
                     progress=progress)
     summary = summarise_study(plan, run.results, threshold_percent=threshold_percent,

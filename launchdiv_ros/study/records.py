@@ -10,7 +10,9 @@ A study's folder (``launchdiv montecarlo --out DIR``) holds:
 - ``summary.json``: the study's summary document (``launchdiv montecarlo --json`` prints the
   same), with the seed, the options and the SHA-256 of the vehicle file in ``settings``;
 - ``vehicle.yaml``: the vehicle file as it was read, byte for byte, so the folder is enough to
-  recompute any sample (:func:`replay_sample`).
+  recompute any sample (:func:`replay_sample`);
+- ``trajectory.csv``: for a study along a flight, the trajectory file as it was read, byte for
+  byte (its SHA-256 in the summary's ``settings.envelope``).
 
 Every file is written to a temporary name beside it and renamed into place once all of them
 are ready: a refused or failed write leaves no half-written study.
@@ -38,6 +40,7 @@ from launchdiv_ros.core.montecarlo import OUTPUTS, SampleResult, StudyPlan
 SAMPLES_FILE = "samples.parquet"
 SUMMARY_FILE = "summary.json"
 VEHICLE_FILE = "vehicle.yaml"
+TRAJECTORY_FILE = "trajectory.csv"
 _STRINGS = frozenset({"status", "error", "boundary_kind"})
 
 
@@ -72,12 +75,16 @@ def _parquet_bytes(table: Any) -> bytes:
 
 
 def write_study(folder: Path, *, table: Any, summary_text: str, vehicle_bytes: bytes,
+                trajectory_bytes: bytes | None = None,
                 extra: dict[str, bytes] | None = None) -> list[Path]:
     """Write the study's files into ``folder`` (created if missing; its parent must exist):
-    each to a temporary name first, then all renamed into place. ``extra`` maps more file
-    names to their bytes (a figure). Returns the paths written."""
+    each to a temporary name first, then all renamed into place. ``trajectory_bytes``: the
+    trajectory file of a study along a flight. ``extra`` maps more file names to their bytes
+    (a figure). Returns the paths written."""
     contents = {SAMPLES_FILE: _parquet_bytes(table), SUMMARY_FILE: summary_text.encode(),
-                VEHICLE_FILE: vehicle_bytes, **(extra or {})}
+                VEHICLE_FILE: vehicle_bytes,
+                **({} if trajectory_bytes is None else {TRAJECTORY_FILE: trajectory_bytes}),
+                **(extra or {})}
     try:
         folder.mkdir(exist_ok=True)
     except OSError as err:
@@ -179,8 +186,27 @@ def replay_plan(folder: Path) -> StudyPlan:
         raise InputError(f"{printable(str(vehicle_path), 200)}: is not the vehicle file the "
                          "study read (its SHA-256 differs from summary.json's)")
     vehicle = load_vehicle(str(vehicle_path))
-    return make_plan(vehicle, int(summary["seed"]), resolution=settings["resolution"],
-                     method=settings["method"], aero_damping=bool(settings["aero_damping"]))
+    flight = settings.get("envelope")
+    if not flight:
+        return make_plan(vehicle, int(summary["seed"]), resolution=settings["resolution"],
+                         method=settings["method"], aero_damping=bool(settings["aero_damping"]))
+    from launchdiv_ros.core.flight.trajectory import read_trajectory_bytes
+
+    trajectory, data = read_trajectory_bytes(folder / TRAJECTORY_FILE)
+    digest = hashlib.sha256(data).hexdigest()
+    if flight.get("trajectory_sha256") not in (None, digest):
+        raise InputError(f"{printable(str(folder / TRAJECTORY_FILE), 200)}: is not the "
+                         "trajectory the study read (its SHA-256 differs from summary.json's)")
+    plan = make_plan(vehicle, int(summary["seed"]), resolution=settings["resolution"],
+                     method=settings["method"], aero_damping=bool(settings["aero_damping"]),
+                     trajectory=trajectory, points=int(flight["points_requested"]),
+                     refine=int(flight["refine_evaluations"]),
+                     mach_step=float(flight["mach_step"]), trajectory_sha256=digest)
+    assert plan.envelope is not None
+    if list(plan.envelope.times) != list(flight["times_s"]):
+        raise InputError(f"{printable(str(folder / SUMMARY_FILE), 200)}: the flight times of "
+                         "the study differ from those its trajectory gives now")
+    return plan
 
 
 def replay_sample(folder: Path, index: int) -> Replay:

@@ -20,7 +20,7 @@ grid and interpolated.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Mapping
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -73,18 +73,33 @@ class MachLoadsTable:
     ``resolution`` is the mesh preset, ``mach_step`` the grid spacing (limits.MACH_GRID_STEP).
     ``solve_counts`` maps each node Mach number to the panel solves made there (1 each: a node
     is never solved twice); ``lookups`` counts the calls of :meth:`loads_at`.
+
+    ``nodes`` seeds the table with node solutions made elsewhere (a Monte Carlo study solves
+    them once for every sample of a vehicle whose outline no sample changes; they are not
+    counted in ``solve_counts``); they must be this table's nodes for this ``mach_step`` and
+    the same outline. ``transform`` is applied to every result of :meth:`loads_at` (a sample's
+    perturbation of the loads, applied after the interpolation, as at a single flight point).
     """
 
     def __init__(self, vehicle: Vehicle, resolution: str = "default",
                  mach_step: float = DEFAULT_MACH_STEP,
-                 solver: Callable[..., StationLoads] | None = None) -> None:
+                 solver: Callable[..., StationLoads] | None = None, *,
+                 nodes: Mapping[float, StationLoads] | None = None,
+                 transform: Callable[[StationLoads], StationLoads] | None = None) -> None:
         self.vehicle = vehicle
         self.resolution = resolution
         self.mach_step = limits.MACH_GRID_STEP.check("mach_step", mach_step)
         self._solver = solver
-        self._solved: dict[float, StationLoads] = {}
+        self._solved: dict[float, StationLoads] = {_key(m): loads
+                                                   for m, loads in (nodes or {}).items()}
+        self._transform = transform
         self.solve_counts: dict[float, int] = {}
         self.lookups = 0
+
+    @property
+    def solved(self) -> dict[float, StationLoads]:
+        """Every node solution the table holds (seeded or solved here), by node Mach number."""
+        return dict(self._solved)
 
     @staticmethod
     def method_at(mach: float) -> AeroMethod | None:
@@ -140,8 +155,13 @@ class MachLoadsTable:
     def loads_at(self, mach: float) -> StationLoads:
         """The station loads at ``mach``: the node's own solve when ``mach`` is a node, else the
         cubic Lagrange interpolation of C_Nα,j and C_mα,j through the stencil's nodes (solved
-        on first use). UnsupportedError when no method covers ``mach``."""
+        on first use), then the table's ``transform``. UnsupportedError when no method covers
+        ``mach``."""
         self.lookups += 1
+        loads = self._interpolated(mach)
+        return loads if self._transform is None else self._transform(loads)
+
+    def _interpolated(self, mach: float) -> StationLoads:
         method, nodes = self.stencil(mach)
         solved = [self._node(method, node) for node in nodes]
         if len(nodes) == 1:

@@ -298,10 +298,21 @@ def parse_trajectory(text: str, source: str = "<string>") -> Trajectory:
 def read_trajectory(path: str | Path) -> Trajectory:
     """Read and validate a trajectory CSV file (regular, UTF-8, at most
     limits.MAX_TRAJECTORY_FILE_BYTES)."""
-    from launchdiv_ros.core.io.files import read_input_text
+    return read_trajectory_bytes(path)[0]
 
-    text = read_input_text(path, limits.MAX_TRAJECTORY_FILE_BYTES, "trajectory file")
-    return parse_trajectory(text, str(path))
+
+def read_trajectory_bytes(path: str | Path) -> tuple[Trajectory, bytes]:
+    """:func:`read_trajectory`, and the very bytes the trajectory was parsed from (a study
+    records them beside its results)."""
+    from launchdiv_ros.core.io.files import read_input_bytes
+
+    data = read_input_bytes(path, limits.MAX_TRAJECTORY_FILE_BYTES, "trajectory file")
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as err:
+        raise InputError(f"{printable(str(path), 200)}: not UTF-8 text (byte {err.start} is "
+                         f"{data[err.start]:#04x}); a trajectory file is UTF-8 text") from None
+    return parse_trajectory(text, str(path)), data
 
 
 def trajectory_csv_text(trajectory: Trajectory, notes: Sequence[str] = ()) -> str:
