@@ -88,6 +88,14 @@ def run(args: argparse.Namespace) -> int:
         verdict = "agree" if s.agree else "NO: " + s.reason
         print(f"  sweep {label}: λ_div recomputed {_fmt(s.lambda_div_N, '.8g')} N, monitor "
               f"{_fmt(s.recorded_lambda_div_N, '.8g')} N: {verdict}")
+    if report.montecarlo is not None:
+        study = report.montecarlo
+        margin, below = study["margin"], study.get("probability_margin_below_zero") or {}
+        print(f"  Monte Carlo (as recorded): {study['samples']} samples, seed {study['seed']}, "
+              f"margin p05 {_fmt(margin.get('p05'), '+.4g')} % p50 "
+              f"{_fmt(margin.get('p50'), '+.4g')} %, P(margin < 0) = "
+              f"{_fmt(below.get('estimate'), '.3g')} [{_fmt(below.get('ci_low'), '.3g')}, "
+              f"{_fmt(below.get('ci_high'), '.3g')}]")
     for note in report.notes:
         print(f"  note: {note}")
     if report.judged_runs == 0:

@@ -84,6 +84,16 @@ def register(subparsers: Any) -> None:
                         "(default: $ROS_DOMAIN_ID, else 0)")
     p.add_argument("--timeout", type=float, default=600.0, metavar="S",
                    help="give up after this many seconds (default 600)")
+    p.add_argument("--montecarlo", type=_samples, default=None, metavar="N",
+                   help="also run a Monte Carlo study of N samples over the vehicle file's "
+                        "uncertainty section beside the graph (as launchdiv montecarlo at the "
+                        "flight point) and publish its summary, latched, on "
+                        f"{topics.MONTECARLO_SUMMARY} (recorded in the bag)")
+    p.add_argument("--montecarlo-seed", type=_seed, default=0, metavar="S",
+                   help="the study's seed (default: %(default)s)")
+    p.add_argument("--montecarlo-workers", type=_workers, default=None, metavar="K",
+                   help="worker processes of the study's embedded Dask cluster (default: the "
+                        "cores this process may use; 0: in this process, without Dask)")
     p.add_argument("--json", action="store_true", help="print one JSON document")
     p.add_argument("--no-report", action="store_true",
                    help="do not write <out>/report/ (report.md and the figures) from the bag")
@@ -91,6 +101,30 @@ def register(subparsers: Any) -> None:
 
     add_foxglove_arguments(p)
     p.set_defaults(handler=run)
+
+
+def _bounded_integer(value: str, low: int, high: int) -> int:
+    try:
+        number = int(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{value!r}: must be an integer") from None
+    if not low <= number <= high:
+        raise argparse.ArgumentTypeError(f"{value!r}: must be in [{low}, {high}]")
+    return number
+
+
+def _samples(value: str) -> int:
+    return _bounded_integer(value, 1, limits.MAX_MONTE_CARLO_SAMPLES)
+
+
+def _seed(value: str) -> int:
+    return _bounded_integer(value, 0, limits.MAX_SEED)
+
+
+def _workers(value: str) -> int:
+    from launchdiv_ros.study.engine import MAX_LOCAL_WORKERS
+
+    return _bounded_integer(value, 0, MAX_LOCAL_WORKERS)
 
 
 def _domain_id(value: str) -> int:
@@ -217,6 +251,15 @@ def run(args: argparse.Namespace) -> int:
     live = None
     try:
         check_arguments(args, vehicle)
+        if args.montecarlo is None and (args.montecarlo_workers is not None
+                                        or args.montecarlo_seed != 0):
+            raise InputError("--montecarlo-seed and --montecarlo-workers: apply to a study; "
+                             "give --montecarlo N")
+        if args.montecarlo is not None and vehicle.uncertainty is None:
+            raise InputError(f"--montecarlo = {args.montecarlo}: the vehicle file "
+                             f"{Path(config or _sample_path()).name} has no uncertainty "
+                             "section; a study draws the inputs it lists "
+                             "(docs/vehicle-config.md)")
         if args.out is not None:
             out_dir = Path(args.out)
             _check_out(out_dir)
@@ -265,11 +308,26 @@ def run(args: argparse.Namespace) -> int:
     from launchdiv_ros.cli.progress import Progress, progress_enabled
 
     bar = Progress("λ sweep", enabled=progress_enabled(json_output=args.json), unit="run")
+    # The study runs beside the graph; the nodes' environment was taken above, before the
+    # study's cluster starts (its nanny writes one-BLAS-thread settings into this process's).
+    studies = None
+    study = None
+    if args.montecarlo is not None:
+        from concurrent.futures import ThreadPoolExecutor
+
+        studies = ThreadPoolExecutor(1, thread_name_prefix="launchdiv-montecarlo")
+        study = studies.submit(montecarlo_summary_text, vehicle,
+                               Path(config or _sample_path()), args.montecarlo,
+                               args.montecarlo_seed, args.montecarlo_workers,
+                               args.resolution or "default")
     try:
         outcome = run_graph(domain, nodes, parameters, timeout_s=args.timeout, progress=bar,
-                            on_stop=[bar.close, *([live.stop] if live is not None else [])])
+                            on_stop=[bar.close, *([live.stop] if live is not None else [])],
+                            study=study)
     finally:
         domain.close()
+        if studies is not None:
+            studies.shutdown(wait=True, cancel_futures=True)
     if outcome.outcome == "interrupted" and pool is not None:
         pool.shutdown(cancel_futures=True)
         pool = None
@@ -288,7 +346,8 @@ def run(args: argparse.Namespace) -> int:
     boundary = judged["stability_boundary"]
     bag = bag_file(out_dir)
     if code == EXIT_OK:
-        problems = bag_problems(out_dir, parameters, final)
+        problems = bag_problems(out_dir, parameters, final,
+                                study=args.montecarlo is not None)
         if problems:
             code = EXIT_FAILED
             failure = "the recorded run is incomplete: " + "; ".join(problems)
@@ -318,6 +377,10 @@ def run(args: argparse.Namespace) -> int:
         "aero_damping": vehicle.damping_speed is not None,
         "flight_speed_m_s": vehicle.damping_speed,
     })
+    montecarlo = None
+    if study is not None and study.done() and study.exception() is None:
+        montecarlo = json.loads(study.result())
+    document["montecarlo"] = montecarlo
     document["namespace"] = namespace or "/"
     document["sim_time"] = bool(args.sim_time)
     document["logs_dir"] = str(log_dir) if log_dir.is_dir() else None
@@ -335,6 +398,8 @@ def run(args: argparse.Namespace) -> int:
             print(f"verdict: λ = {verdict['lambda_N']:.1f} N"
                   + ("" if margin is None else f", margin {margin:+.1f} %")
                   + f" ({verdict['source'].replace('_', ' ')})")
+        if montecarlo is not None:
+            print(_montecarlo_line(montecarlo, namespace))
         if log_dir.is_dir():
             print(f"logs: {log_dir}/")
         if report_dir is not None:
@@ -347,11 +412,43 @@ def run(args: argparse.Namespace) -> int:
     return code
 
 
+def montecarlo_summary_text(vehicle: Vehicle, path: Path, samples: int, seed: int,
+                            workers: int | None, resolution: str) -> str:
+    """The JSON text of the Monte Carlo study ``launchdiv montecarlo PATH --samples N --seed S
+    --json`` prints (the same settings, the same document), run on the embedded cluster of
+    ``workers`` processes (0: in this process)."""
+    import hashlib
+
+    from launchdiv_ros.cli.common import json_text
+    from launchdiv_ros.study.engine import run_montecarlo
+
+    settings = {"source": path.name, "source_sha256": hashlib.sha256(path.read_bytes()).hexdigest()}
+    study = run_montecarlo(vehicle, samples, seed=seed, workers=workers, resolution=resolution,
+                           settings=settings)
+    return json_text(study.summary.document())
+
+
+def _montecarlo_line(document: dict[str, Any], namespace: str) -> str:
+    margin = document["margin"]
+    below = document["probability_margin_below_zero"]
+    parts = [f"Monte Carlo ({document['samples']} samples, seed {document['seed']}): margin"]
+    if margin.get("count"):
+        parts.append(f" p05 {margin['p05']:+.1f} %, p50 {margin['p50']:+.1f} %")
+    else:
+        parts.append(" none found")
+    if below.get("estimate") is not None:
+        parts.append(f", P(margin < 0) = {below['estimate']:.3g} [{below['ci_low']:.3g}, "
+                     f"{below['ci_high']:.3g}]")
+    parts.append(f"; on {topics.in_namespace(topics.MONTECARLO_SUMMARY, namespace)}")
+    return "".join(parts)
+
+
 def bag_problems(out_dir: Path, parameters: dict[str, dict[str, Any]],
-                 final: messages.SweepVerdict | None) -> list[str]:
+                 final: messages.SweepVerdict | None, *, study: bool = False) -> list[str]:
     """What the bag of a finished run lacks, in words ([] when it holds the whole run): a topic
-    of the contract that a node of this graph publishes, a run's sample (the offline analysis
-    finds gaps and disagreements), a sample the monitor lost."""
+    of the contract that a node of this graph publishes (with ``study``, the Monte Carlo
+    summary the supervisor published), a run's sample (the offline analysis finds gaps and
+    disagreements), a sample the monitor lost."""
     from launchdiv_ros.bag import BagReader
     from launchdiv_ros.report.analyze import analyze_bag
 
@@ -359,7 +456,8 @@ def bag_problems(out_dir: Path, parameters: dict[str, dict[str, Any]],
     try:
         reader = BagReader(out_dir)
         expected = [name for name, spec in topics.CONTRACT.items()
-                    if spec.publisher in parameters or spec.publisher == topics.ANY_NODE]
+                    if spec.publisher in parameters or spec.publisher == topics.ANY_NODE
+                    or (study and name == topics.MONTECARLO_SUMMARY)]
         empty = [name for name in expected
                  if name not in reader.topics or reader.topics[name].message_count == 0]
         if empty:

@@ -282,6 +282,12 @@ REFERENCE = "/launchdiv/vehicle/reference"  # latched, panel_loads_node: d_ref, 
 VIZ_SURFACE = "/launchdiv/viz/surface"  # latched, viz_node: the mesh coloured by Cp
 VIZ_DEFORMATION = "/launchdiv/viz/deformation"  # viz_node: the deformed axis, every step
 AUTH = "/launchdiv/graph/auth"  # every node: signed digests of what it publishes, heartbeats
+# latched, the supervisor of `launchdiv run --montecarlo N`: the Monte Carlo study's summary,
+# the JSON document of `launchdiv montecarlo --json` (core.montecarlo.StudySummary.document())
+MONTECARLO_SUMMARY = "/launchdiv/montecarlo/summary"
+STRING = "std_msgs/msg/String"
+# The node of `launchdiv run` itself (runtime.supervisor), which runs the study and publishes it.
+SUPERVISOR_NODE = "launchdiv_run"
 MARKER_ARRAY = "visualization_msgs/msg/MarkerArray"
 # sweep_id of the α-study runs (one-run sweeps): <main sweep_id><ALPHA_STUDY_TAG><k>
 ALPHA_STUDY_TAG = "_alpha"
@@ -321,6 +327,8 @@ CONTRACT: dict[str, TopicSpec] = {spec.name: spec for spec in (
     TopicSpec(VIZ_DEFORMATION, MARKER_ARRAY, HISTORY, "viz_node", "the deformed axis"),
     TopicSpec(AUTH, DIAGNOSTIC_STATUS, QosSpec("reliable", "transient_local", AUTH_DEPTH),
               ANY_NODE, "signed digests of every published message, heartbeats"),
+    TopicSpec(MONTECARLO_SUMMARY, STRING, LATCHED, SUPERVISOR_NODE,
+              "the Monte Carlo study's summary (JSON) of launchdiv run --montecarlo N"),
 )}
 # The divergence contract proper (what a run is judged from), and the topics beside it.
 TOPIC_TYPES: dict[str, str] = {name: CONTRACT[name].type for name in (

@@ -23,6 +23,7 @@ the two topics have no joint order).
 
 from __future__ import annotations
 
+import json
 import math
 import os
 from collections.abc import Iterable
@@ -130,6 +131,7 @@ class AnalysisReport:
     atol_rad: float
     rtol: float
     notes: tuple[str, ...] = field(default=())
+    montecarlo: dict[str, Any] | None = None  # the Monte Carlo summary the run published
 
     @property
     def judged_runs(self) -> int:
@@ -154,6 +156,7 @@ class AnalysisReport:
             "runs": [r.to_dict() for r in self.runs],
             "sweeps": [s.to_dict() for s in self.sweeps],
             "notes": list(self.notes),
+            "montecarlo": self.montecarlo,
         }
 
 
@@ -522,6 +525,7 @@ def analyze_bag(
     if not reader.complete and not reader.notes:
         notes.append("bag was not closed cleanly (no summary or no metadata.yaml): read to its "
                      "last flush")
+    study = montecarlo_summary(reader, notes)
     return AnalysisReport(
         bag=str(bag),
         complete_bag=reader.complete,
@@ -531,4 +535,32 @@ def analyze_bag(
         atol_rad=atol_rad,
         rtol=rtol,
         notes=tuple(notes),
+        montecarlo=study,
     )
+
+
+def montecarlo_summary(reader: BagReader, notes: list[str]) -> dict[str, Any] | None:
+    """The last Monte Carlo summary recorded in the bag (``launchdiv run --montecarlo``): its
+    JSON document, or None (with a note when one was recorded but does not read as one). It is
+    reported as recorded, not recomputed: ``launchdiv montecarlo`` with the summary's seed and
+    settings reproduces it."""
+    topic = topics.MONTECARLO_SUMMARY
+    if topic not in reader.topics:
+        return None
+    if reader.topics[topic].type != topics.STRING:
+        notes.append(f"{topic}: type {reader.topics[topic].type}, not {topics.STRING}: skipped")
+        return None
+    last = None
+    for message in reader.messages([topic], decode=True):
+        last = message
+    if last is None:
+        return None
+    try:
+        document = json.loads(str(last.message.data))
+    except (AttributeError, ValueError) as err:
+        notes.append(f"{topic}: the summary is not JSON ({type(err).__name__}): skipped")
+        return None
+    if not isinstance(document, dict) or "samples" not in document or "margin" not in document:
+        notes.append(f"{topic}: not a Monte Carlo summary document: skipped")
+        return None
+    return document

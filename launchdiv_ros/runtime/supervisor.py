@@ -17,6 +17,7 @@ import signal
 import sys
 import time
 from collections.abc import Callable, Sequence
+from concurrent.futures import Future
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -33,7 +34,9 @@ SURFACE_WAIT_S = 30.0  # longest wait for /launchdiv/viz/surface after the verdi
 STREAM_SILENCE_S = 2.0
 
 
-SUPERVISOR_NAME = "launchdiv_run"
+SUPERVISOR_NAME = topics.SUPERVISOR_NODE
+# Longest wait for the recorder to acknowledge the study's summary before the graph stops, s.
+SUMMARY_FLUSH_S = 10.0
 
 
 class Supervisor:
@@ -71,6 +74,45 @@ class Supervisor:
         self.streamed: dict[str, messages.Progress] = {}  # sweep id -> its end, as published
         self.auth.subscribe(DiagnosticStatus, topics.PROGRESS, self._on_progress,
                             topics.qos_profile(topics.PROGRESS))
+        self.summary_publisher: Any = None
+
+    def publish_summary(self, text: str) -> None:
+        """Publish a Monte Carlo study's summary document (JSON ``text``), latched and signed
+        like every message of the graph, on the graph's relative montecarlo/summary."""
+        from std_msgs.msg import String
+
+        if self.summary_publisher is None:
+            self.summary_publisher = self.node.create_publisher(
+                String, topics.relative(topics.MONTECARLO_SUMMARY),
+                topics.qos_profile(topics.MONTECARLO_SUMMARY))
+        self.auth.publish(self.summary_publisher, String(data=text))
+
+    def flush_summary(self, readers: Sequence[str], timeout_s: float = SUMMARY_FLUSH_S
+                      ) -> list[str]:
+        """Wait (bounded) until ``readers`` (the recorder) matched and acknowledged the summary
+        and its auth record; what was still missing, in words."""
+        from rclpy.duration import Duration
+
+        deadline = time.monotonic() + timeout_s
+        namespace = self.node.get_namespace()
+        missing: list[str] = []
+        for publisher in (self.summary_publisher, self.auth.publisher):
+            if publisher is None:
+                continue
+            waiting: list[str] = list(readers)
+            while waiting and time.monotonic() < deadline:
+                listed = [info.node_name for info in
+                          self.node.get_subscriptions_info_by_topic(publisher.topic_name)
+                          if info.node_namespace == namespace]
+                waiting = [name for name in readers if name not in listed]
+                if waiting:
+                    time.sleep(0.02)
+            left = max(0.0, deadline - time.monotonic())
+            if not publisher.wait_for_all_acked(Duration(seconds=left)):
+                waiting.append("acknowledgements")
+            if waiting:
+                missing.append(f"{publisher.topic_name}: {', '.join(waiting)}")
+        return missing
 
     def _on_progress(self, msg: Any) -> None:
         try:
@@ -227,6 +269,40 @@ class Domain:
         rclpy.try_shutdown(context=self.context)
 
 
+def _publish_study(domain: Domain, nodes: Any, parameters: dict[str, dict[str, Any]],
+                   study: Future[str], deadline: float, timeout_s: float, run: GraphRun) -> None:
+    """Wait for the study (the graph kept up, its nodes watched), publish its summary and flush
+    it to the recorder; a study that raised or did not end in time fails the run."""
+    while not study.done():
+        domain.spin_once()
+        dead = nodes.dead()
+        if dead:
+            run.failure = "; ".join(d.describe() for d in dead)
+            run.outcome = "failed"
+            return
+        if time.monotonic() > deadline:
+            run.failure = f"the Monte Carlo study did not end within --timeout {timeout_s:g} s"
+            run.outcome = "failed"
+            return
+    error = study.exception()
+    if error is not None:
+        run.failure = f"the Monte Carlo study failed: {type(error).__name__}: {error}"
+        run.outcome = "failed"
+        return
+    domain.supervisor.publish_summary(study.result())
+    readers = [RECORDER.name] if RECORDER.name in parameters else []
+    end = time.monotonic() + SUMMARY_FLUSH_S
+    missing = domain.supervisor.flush_summary(readers)
+    while missing and time.monotonic() < end:  # the executor delivers the acknowledgements
+        domain.spin_once()
+        missing = domain.supervisor.flush_summary(readers, 0.2)
+    run.summary_published = not missing
+    if missing:
+        run.failure = "the recorder did not acknowledge the Monte Carlo summary: " + \
+            "; ".join(missing)
+        run.outcome = "failed"
+
+
 @dataclass
 class GraphRun:
     """How a supervised graph run went. ``outcome``: ``complete`` (a final verdict: complete or
@@ -242,14 +318,19 @@ class GraphRun:
     failure: str = ""
     foreign: list[str] = field(default_factory=list)
     wall_s: float = 0.0
+    summary_published: bool = False
 
 
 def run_graph(domain: Domain, nodes: Any, parameters: dict[str, dict[str, Any]], *,
               timeout_s: float, progress: Callable[[int, int], None] | None = None,
-              on_stop: Sequence[Callable[[], None]] = ()) -> GraphRun:
+              on_stop: Sequence[Callable[[], None]] = (),
+              study: Future[str] | None = None) -> GraphRun:
     """Start ``nodes`` (a ProcessGraph or an InProcessGraph of ``parameters``), supervise the
     sweep until its final verdict, stop the graph in order, then run ``on_stop`` (the live
-    bridge's stop). ``progress(done, total)``: the λ sweep's runs judged."""
+    bridge's stop). ``progress(done, total)``: the λ sweep's runs judged. ``study``: a Monte
+    Carlo study running beside the graph (its summary's JSON text): once the sweep is done the
+    graph waits for it (within the timeout), publishes the summary latched and lets the
+    recorder acknowledge it before anything stops."""
     supervisor = domain.supervisor
     watch = GraphWatch(supervisor.node, graph_node_names(parameters), domain.joined)
     run = GraphRun("complete", None)
@@ -301,6 +382,8 @@ def run_graph(domain: Domain, nodes: Any, parameters: dict[str, dict[str, Any]],
         while run.outcome == "complete" and time.monotonic() < end and \
                 not (supervisor.surface and len(supervisor.inputs) == 3):
             domain.spin_once()
+        if study is not None and run.outcome == "complete":
+            _publish_study(domain, nodes, parameters, study, deadline, timeout_s, run)
     except KeyboardInterrupt:
         run.outcome = "interrupted"
         run.failure = "interrupted"
