@@ -14,10 +14,13 @@
    panels at the default mesh), a few samples on one and two workers.
 4. What limits a large cluster: the scheduler's rate of empty tasks on two workers, the size of
    the scattered plan and of one sample's result.
+5. The envelope study along the sample's ascent (``--trajectory``): the plan's shared Mach-grid
+   solves, one sample's cost in this process, N samples on one and two workers.
 
 The machine's other load shows in every number: run it on a quiet machine.
 
     .venv/bin/python bench/bench_montecarlo.py [--samples N] [--geometry-samples M]
+        [--envelope-samples E] [--only 2,5]
 """
 
 from __future__ import annotations
@@ -42,6 +45,7 @@ from launchdiv_ros.core.montecarlo import (  # noqa: E402
 from launchdiv_ros.study.engine import local_cluster, run_study  # noqa: E402
 
 SAMPLE = ROOT / "config" / "sample_vehicle.yaml"
+FLIGHT = ROOT / "config" / "sample_trajectory.csv"
 GEOMETRY = {"parameters": [
     {"field": "geometry.fins.span", "scale": {"distribution": "normal", "sigma": 0.03}},
     {"field": "geometry.fins.root_chord", "scale": {"distribution": "normal", "sigma": 0.02}},
@@ -79,13 +83,15 @@ def parts() -> float:
     from launchdiv_ros.core.divergence import divergence_sweep
 
     a = vehicle.analysis
+    inputs, stations = len(model.inputs), vehicle.structure.station_count
     with threadpool_limits(1):
         rows = [
-            ("draw (SeedSequence, 18 inputs, copula)", best_of(lambda: model.draw(1, 0), 20)),
+            (f"draw (SeedSequence, {inputs} inputs, copula)",
+             best_of(lambda: model.draw(1, 0), 20)),
             ("vehicle from the perturbed file", best_of(lambda: vehicle_from_mapping(
                 perturbed_mapping(model.nominal, changes)), 20)),
-            ("TMM, 9 modes of 10 stations", best_of(lambda: modal_basis(vehicle.structure,
-                                                                        count=9), 10)),
+            (f"TMM, 9 modes of {stations} stations",
+             best_of(lambda: modal_basis(vehicle.structure, count=9), 10)),
             ("exact boundary (2000-point scan + roots)",
              best_of(lambda: stability_boundary(basis, loads, lam_max), 5)),
             ("criterion: 9 gust responses of 18 steps",
@@ -130,7 +136,8 @@ def load() -> str:
 
 def structure_only(samples: int) -> bool:
     plan = make_plan(load_vehicle(str(SAMPLE)), 2024)
-    print(f"\n2. structure-only study, {samples} samples (the sample file's 18 inputs); {load()}")
+    print(f"\n2. structure-only study, {samples} samples (the sample file's "
+          f"{len(plan.model.inputs)} inputs); {load()}")
     # One and two workers in turn, twice, the best of each: the other jobs' load comes and goes.
     runs = [study(plan, samples, n) for _ in range(2) for n in (1, 2)]
     rate1, setup1, share1, first = max(runs[0::2], key=lambda run: run[0])
@@ -196,15 +203,53 @@ def overheads() -> None:
     print(f"   one sample's result: {len(pickle.dumps(result))} bytes pickled")
 
 
+def envelope(samples: int) -> None:
+    from threadpoolctl import threadpool_limits
+
+    from launchdiv_ros.core.flight.trajectory import read_trajectory
+
+    start = time.perf_counter()
+    plan = make_plan(load_vehicle(str(SAMPLE)), 2024, trajectory=read_trajectory(FLIGHT))
+    shared = time.perf_counter() - start
+    assert plan.envelope is not None and plan.envelope.nodes is not None
+    print(f"\n5. envelope study along config/sample_trajectory.csv ({len(plan.envelope.times)} "
+          f"flight times + {plan.envelope.refine} refinement evaluations a sample); {load()}")
+    print(f"   shared Mach grid: {len(plan.envelope.nodes)} node solves (default mesh) in "
+          f"{shared:.1f} s, once in the client; the plan pickled "
+          f"{len(pickle.dumps(plan)) / 1e3:.0f} kB")
+    with threadpool_limits(1):
+        analyse_batch(plan, 0, 1)  # warm-up
+        one = best_of(lambda: analyse_batch(plan, 1, 6), 2) / 5
+    print(f"   one sample in this process: {one * 1e3:.0f} ms wall (one BLAS thread)")
+    rate1, _, share1, first = study(plan, samples, 1)
+    rate2, _, share2, second = study(plan, samples, 2)
+    print(f"   {samples} samples: 1 worker {rate1:.2f} samples/s (CPU {share1:.0%}), 2 workers "
+          f"{rate2:.2f} samples/s (CPU {share2:.0%}): speed-up {rate2 / rate1:.2f}× "
+          f"(efficiency {rate2 / rate1 / 2:.0%}); per CPU second {rate1 / share1:.2f} and "
+          f"{rate2 / share2 / 2:.2f} samples a worker; bit-identical: {first == second}")
+    print(f"   {load()}")
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--samples", type=int, default=1200)
     parser.add_argument("--geometry-samples", type=int, default=12)
+    parser.add_argument("--envelope-samples", type=int, default=60)
+    parser.add_argument("--only", default="1,2,3,4,5",
+                        help="the sections to run, comma-separated (default: all)")
     args = parser.parse_args()
-    parts()
-    ok = structure_only(args.samples)
-    geometry(args.geometry_samples)
-    overheads()
+    sections = {int(part) for part in args.only.split(",") if part.strip()}
+    ok = True
+    if 1 in sections:
+        parts()
+    if 2 in sections:
+        ok = structure_only(args.samples)
+    if 3 in sections:
+        geometry(args.geometry_samples)
+    if 4 in sections:
+        overheads()
+    if 5 in sections:
+        envelope(args.envelope_samples)
     return 0 if ok else 1
 
 

@@ -91,7 +91,7 @@ def test_the_plan_shares_the_mach_grid_and_a_sample_solves_no_panel(plan: StudyP
     result = run_serial(plan, 1).results[0]
     assert result.ok, result.error
     # 10 flight times (none in the transonic band: its edges are evaluated from either side)
-    # and 6 refinement evaluations.
+    # and 8 refinement evaluations.
     assert result.points_computed == len(envelope.times) + envelope.refine
     assert 4.1 < result.minimum_time_s < 4.4 and 2.6 < result.minimum_mach < 2.75
     assert 0.0 < result.minimum_propellant_fraction < 0.05
@@ -154,9 +154,10 @@ def test_a_few_flight_times_find_the_dense_envelope_s_minimum(plan: StudyPlan,
 
     few = minimum(times=envelope.times, refine=envelope.refine)
     dense = minimum(points=50, refine=8)
-    # Measured 1.5e-4 (the margin a fraction, about 9.39): 5e-4 is 0.05 percentage points,
-    # three thousandths of the study's standard deviation of the margin.
-    assert abs(few - dense) < 5e-4
+    # Measured 0 on the coarse mesh (4e-6 on the default one; the margin a fraction, about
+    # 9.39): 1e-4 is 0.01 percentage points, a thousandth of the study's standard deviation of
+    # the margin; with 6 refinement evaluations it is 1.5e-4 here and 1.6e-3 at the default mesh.
+    assert abs(few - dense) < 1e-4
 
 
 def test_loads_draws_apply_to_the_interpolated_loads_of_every_point(flight: Any) -> None:

@@ -78,10 +78,12 @@ LISTED_FAILURES = 1000
 
 
 #: Flight times of a sample's envelope unless told (the characteristic times of the sample's
-#: trajectory are nine, kept past this count) and the refinement's evaluations: a sample's
-#: minimum lands within 2e-4 of the 50-point envelope's on the sample (docs/method.md §7).
+#: trajectory are nine, kept past this count) and the refinement's evaluations: on the sample
+#: the minimum margin lands within 4e-6 of the 50-point envelope's (9.368578 against 9.368574),
+#: at a third of its cost; with 6 evaluations the search, between neighbours 2.3 s apart, stops
+#: short of the minimum and keeps a fill time 2e-3 above it (docs/method.md §7).
 DEFAULT_ENVELOPE_POINTS = 10
-DEFAULT_ENVELOPE_REFINE = 6
+DEFAULT_ENVELOPE_REFINE = 8
 #: Fields a trajectory gives, which a sample along it therefore cannot draw.
 ALONG_TRAJECTORY_REFUSED = {
     "flight.mach": "the Mach number along a trajectory is the trajectory's",
