@@ -93,6 +93,8 @@ def test_the_latched_summary_arrives_and_equals_the_offline_study(tmp_path: Path
     (True, ["--montecarlo-seed", "3"], "--montecarlo-seed and --montecarlo-workers: apply to "
                                        "a study; give --montecarlo N"),
     (True, ["--montecarlo", "0"], "argument --montecarlo: '0': must be in [1,"),
+    (True, ["--montecarlo", "5", "--mach", "0.8"], "--mach = 0.8: a study (--montecarlo) "
+                                                   "draws its samples from the vehicle file"),
 ])
 def test_a_bad_study_on_the_graph_is_one_line_exit_2_and_starts_nothing(
         tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch,

@@ -32,7 +32,6 @@ from launchdiv_ros.cli.common import add_config_argument, json_text, output_dir,
 from launchdiv_ros.core import limits
 from launchdiv_ros.core.aero.mesh import RESOLUTION_PRESETS
 from launchdiv_ros.core.errors import InputError, printable
-from launchdiv_ros.core.montecarlo import DEFAULT_ENVELOPE_POINTS, DEFAULT_ENVELOPE_REFINE
 from launchdiv_ros.core.response import DEFAULT_METHOD, METHODS
 
 if TYPE_CHECKING:
@@ -96,11 +95,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--points", type=_integer(2, limits.MAX_ENVELOPE_POINTS, "flight times"),
                    default=None, metavar="P",
                    help="about P flight times a sample (the characteristic times always among "
-                        f"them; default {DEFAULT_ENVELOPE_POINTS}); with --trajectory")
-    p.add_argument("--refine", type=_integer(0, 50, "refinement evaluations"), default=None,
+                        f"them; default {limits.MONTE_CARLO_ENVELOPE_POINTS}); with --trajectory")
+    p.add_argument("--refine", type=_integer(0, limits.MAX_MONTE_CARLO_ENVELOPE_REFINE,
+                                             "refinement evaluations"), default=None,
                    metavar="R",
                    help="golden-section evaluations of each sample's smallest margin (default "
-                        f"{DEFAULT_ENVELOPE_REFINE}); with --trajectory")
+                        f"{limits.MONTE_CARLO_ENVELOPE_REFINE}); with --trajectory")
     p.add_argument("--threshold", type=_percent, default=None, metavar="M",
                    help="also report P(margin < M), M in percent")
     p.add_argument("--out", type=output_dir, default=None, metavar="DIR",

@@ -41,6 +41,8 @@ from launchdiv_ros.interfaces import auth, messages, rosenv, topics
 from launchdiv_ros.runtime import graph
 
 if TYPE_CHECKING:
+    import threading
+
     from launchdiv_ros.core.vehicle import Vehicle
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
@@ -255,6 +257,10 @@ def run(args: argparse.Namespace) -> int:
                                         or args.montecarlo_seed != 0):
             raise InputError("--montecarlo-seed and --montecarlo-workers: apply to a study; "
                              "give --montecarlo N")
+        if args.montecarlo is not None and args.mach is not None:
+            raise InputError(f"--mach = {args.mach:g}: a study (--montecarlo) draws its samples "
+                             "from the vehicle file, at its own flight.mach; give no --mach "
+                             "with --montecarlo")
         if args.montecarlo is not None and vehicle.uncertainty is None:
             raise InputError(f"--montecarlo = {args.montecarlo}: the vehicle file "
                              f"{Path(config or _sample_path()).name} has no uncertainty "
@@ -310,8 +316,11 @@ def run(args: argparse.Namespace) -> int:
     bar = Progress("λ sweep", enabled=progress_enabled(json_output=args.json), unit="run")
     # The study runs beside the graph; the nodes' environment was taken above, before the
     # study's cluster starts (its nanny writes one-BLAS-thread settings into this process's).
+    import threading
+
     studies = None
     study = None
+    cancel = threading.Event()
     if args.montecarlo is not None:
         from concurrent.futures import ThreadPoolExecutor
 
@@ -319,7 +328,7 @@ def run(args: argparse.Namespace) -> int:
         study = studies.submit(montecarlo_summary_text, vehicle,
                                Path(config or _sample_path()), args.montecarlo,
                                args.montecarlo_seed, args.montecarlo_workers,
-                               args.resolution or "default")
+                               args.resolution or "default", cancel)
     try:
         outcome = run_graph(domain, nodes, parameters, timeout_s=args.timeout, progress=bar,
                             on_stop=[bar.close, *([live.stop] if live is not None else [])],
@@ -327,6 +336,9 @@ def run(args: argparse.Namespace) -> int:
     finally:
         domain.close()
         if studies is not None:
+            # A run that ends without its study (refused, failed, interrupted) stops it at its
+            # next finished batch rather than waiting for every sample.
+            cancel.set()
             studies.shutdown(wait=True, cancel_futures=True)
     if outcome.outcome == "interrupted" and pool is not None:
         pool.shutdown(cancel_futures=True)
@@ -412,19 +424,29 @@ def run(args: argparse.Namespace) -> int:
     return code
 
 
+class StudyCancelledError(Exception):
+    """The run ended before its Monte Carlo study did."""
+
+
 def montecarlo_summary_text(vehicle: Vehicle, path: Path, samples: int, seed: int,
-                            workers: int | None, resolution: str) -> str:
+                            workers: int | None, resolution: str,
+                            cancel: threading.Event | None = None) -> str:
     """The JSON text of the Monte Carlo study ``launchdiv montecarlo PATH --samples N --seed S
     --json`` prints (the same settings, the same document), run on the embedded cluster of
-    ``workers`` processes (0: in this process)."""
+    ``workers`` processes (0: in this process). ``cancel`` set: StudyCancelledError at the next
+    finished batch (the cluster is closed on the way out)."""
     import hashlib
 
     from launchdiv_ros.cli.common import json_text
     from launchdiv_ros.study.engine import run_montecarlo
 
+    def progress(done: int, total: int) -> None:
+        if cancel is not None and cancel.is_set():
+            raise StudyCancelledError(f"stopped after {done} of {total} samples")
+
     settings = {"source": path.name, "source_sha256": hashlib.sha256(path.read_bytes()).hexdigest()}
     study = run_montecarlo(vehicle, samples, seed=seed, workers=workers, resolution=resolution,
-                           settings=settings)
+                           settings=settings, progress=progress)
     return json_text(study.summary.document())
 
 

@@ -372,6 +372,13 @@ MAX_STUDY_VALUES = 100_000_000
 # The seed of numpy's SeedSequence: any non-negative integer is valid there; 2^63 − 1 keeps it
 # an int64 in the sample table and an exact integer in every JSON reader of 64-bit integers.
 MAX_SEED = 2**63 - 1
+# A sample along a trajectory (launchdiv montecarlo --trajectory): about this many flight times
+# (the characteristic times kept past it) and this many refinement evaluations unless told, and
+# at most this many evaluations (core.montecarlo says why these defaults). Kept here, with the
+# other rules of a study, so that the command's help needs no numerical import.
+MONTE_CARLO_ENVELOPE_POINTS = 10
+MONTE_CARLO_ENVELOPE_REFINE = 8
+MAX_MONTE_CARLO_ENVELOPE_REFINE = 50
 # A correlation coefficient of two inputs is strictly inside (−1, 1): at ±1 the two are one input
 # (write one parameter, the elements of an array drawn together) and the matrix is singular.
 # σ of ln(factor) of a lognormal scale: 1 is a factor e^±3 at 3σ already; past 3 (e^±9) the

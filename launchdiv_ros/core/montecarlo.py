@@ -50,7 +50,7 @@ import numpy as np
 from numpy.typing import NDArray
 from threadpoolctl import threadpool_limits
 
-from launchdiv_ros.core import statistics
+from launchdiv_ros.core import limits, statistics
 from launchdiv_ros.core.errors import ConfigError, InputError, printable
 from launchdiv_ros.core.perturbation import (
     AERO,
@@ -82,8 +82,8 @@ LISTED_FAILURES = 1000
 #: the minimum margin lands within 4e-6 of the 50-point envelope's (9.368578 against 9.368574),
 #: at a third of its cost; with 6 evaluations the search, between neighbours 2.3 s apart, stops
 #: short of the minimum and keeps a fill time 2e-3 above it (docs/method.md §7).
-DEFAULT_ENVELOPE_POINTS = 10
-DEFAULT_ENVELOPE_REFINE = 8
+DEFAULT_ENVELOPE_POINTS = limits.MONTE_CARLO_ENVELOPE_POINTS
+DEFAULT_ENVELOPE_REFINE = limits.MONTE_CARLO_ENVELOPE_REFINE
 #: Fields a trajectory gives, which a sample along it therefore cannot draw.
 ALONG_TRAJECTORY_REFUSED = {
     "flight.mach": "the Mach number along a trajectory is the trajectory's",
@@ -215,7 +215,6 @@ def _envelope_plan(vehicle: Vehicle, trajectory: Trajectory, points: int, refine
                    progress: Callable[[int, int], None] | None) -> EnvelopePlan:
     """The flight times, the search limit and (no outline drawn) the Mach grid's node solves
     over every Mach number the flight passes between its first and last evaluated time."""
-    from launchdiv_ros.core import limits
     from launchdiv_ros.core.aero.mach_grid import DEFAULT_MACH_STEP, MachLoadsTable
     from launchdiv_ros.core.envelope import fraction_source, mach_edges, search_limit, snap_mach
     from launchdiv_ros.core.flight.flight_times import flight_times
@@ -235,8 +234,9 @@ def _envelope_plan(vehicle: Vehicle, trajectory: Trajectory, points: int, refine
     if not 2 <= count <= limits.MAX_ENVELOPE_POINTS:
         raise InputError(f"--points = {points}: must be in [2, {limits.MAX_ENVELOPE_POINTS}]")
     evaluations = int(refine)
-    if not 0 <= evaluations <= 50:
-        raise InputError(f"--refine = {refine}: must be in [0, 50]")
+    if not 0 <= evaluations <= limits.MAX_MONTE_CARLO_ENVELOPE_REFINE:
+        raise InputError(f"--refine = {refine}: must be in "
+                         f"[0, {limits.MAX_MONTE_CARLO_ENVELOPE_REFINE}]")
     step = DEFAULT_MACH_STEP if mach_step is None else float(mach_step)
     fractions = fraction_source(vehicle, trajectory)  # refuses a burning vehicle with no schedule
     chosen = flight_times(trajectory, fractions.at_rows, count, mach_edges())
