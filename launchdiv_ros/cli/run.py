@@ -41,6 +41,8 @@ from launchdiv_ros.interfaces import auth, messages, rosenv, topics
 from launchdiv_ros.runtime import graph
 
 if TYPE_CHECKING:
+    import threading
+
     from launchdiv_ros.core.vehicle import Vehicle
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
@@ -103,6 +105,16 @@ def register(subparsers: Any) -> None:
     p.add_argument("--telemetry-timeout", type=float, default=None, metavar="S",
                    help="with --trajectory: seconds without telemetry before the margin is "
                         "STALE (default 1)")
+    p.add_argument("--montecarlo", type=_samples, default=None, metavar="N",
+                   help="also run a Monte Carlo study of N samples over the vehicle file's "
+                        "uncertainty section beside the graph (as launchdiv montecarlo at the "
+                        "flight point) and publish its summary, latched, on "
+                        f"{topics.MONTECARLO_SUMMARY} (recorded in the bag)")
+    p.add_argument("--montecarlo-seed", type=_seed, default=0, metavar="S",
+                   help="the study's seed (default: %(default)s)")
+    p.add_argument("--montecarlo-workers", type=_workers, default=None, metavar="K",
+                   help="worker processes of the study's embedded Dask cluster (default: the "
+                        "cores this process may use; 0: in this process, without Dask)")
     p.add_argument("--json", action="store_true", help="print one JSON document")
     p.add_argument("--no-report", action="store_true",
                    help="do not write <out>/report/ (report.md and the figures) from the bag")
@@ -110,6 +122,30 @@ def register(subparsers: Any) -> None:
 
     add_foxglove_arguments(p)
     p.set_defaults(handler=run)
+
+
+def _bounded_integer(value: str, low: int, high: int) -> int:
+    try:
+        number = int(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{value!r}: must be an integer") from None
+    if not low <= number <= high:
+        raise argparse.ArgumentTypeError(f"{value!r}: must be in [{low}, {high}]")
+    return number
+
+
+def _samples(value: str) -> int:
+    return _bounded_integer(value, 1, limits.MAX_MONTE_CARLO_SAMPLES)
+
+
+def _seed(value: str) -> int:
+    return _bounded_integer(value, 0, limits.MAX_SEED)
+
+
+def _workers(value: str) -> int:
+    from launchdiv_ros.study.engine import MAX_LOCAL_WORKERS
+
+    return _bounded_integer(value, 0, MAX_LOCAL_WORKERS)
 
 
 def _domain_id(value: str) -> int:
@@ -273,6 +309,19 @@ def run(args: argparse.Namespace) -> int:
     live = None
     try:
         check_arguments(args, vehicle)
+        if args.montecarlo is None and (args.montecarlo_workers is not None
+                                        or args.montecarlo_seed != 0):
+            raise InputError("--montecarlo-seed and --montecarlo-workers: apply to a study; "
+                             "give --montecarlo N")
+        if args.montecarlo is not None and args.mach is not None:
+            raise InputError(f"--mach = {args.mach:g}: a study (--montecarlo) draws its samples "
+                             "from the vehicle file, at its own flight.mach; give no --mach "
+                             "with --montecarlo")
+        if args.montecarlo is not None and vehicle.uncertainty is None:
+            raise InputError(f"--montecarlo = {args.montecarlo}: the vehicle file "
+                             f"{Path(config or _sample_path()).name} has no uncertainty "
+                             "section; a study draws the inputs it lists "
+                             "(docs/vehicle-config.md)")
         if args.out is not None:
             out_dir = Path(args.out)
             _check_out(out_dir)
@@ -324,13 +373,33 @@ def run(args: argparse.Namespace) -> int:
     from launchdiv_ros.cli.progress import Progress, progress_enabled
 
     bar = Progress("λ sweep", enabled=progress_enabled(json_output=args.json), unit="run")
+    # The study runs beside the graph; the nodes' environment was taken above, before the
+    # study's cluster starts (its nanny writes one-BLAS-thread settings into this process's).
+    import threading
+
+    studies = None
+    study = None
+    cancel = threading.Event()
+    if args.montecarlo is not None:
+        from concurrent.futures import ThreadPoolExecutor
+
+        studies = ThreadPoolExecutor(1, thread_name_prefix="launchdiv-montecarlo")
+        study = studies.submit(montecarlo_summary_text, vehicle,
+                               Path(config or _sample_path()), args.montecarlo,
+                               args.montecarlo_seed, args.montecarlo_workers,
+                               args.resolution or "default", cancel)
     try:
         outcome = run_graph(domain, nodes, parameters, timeout_s=args.timeout, progress=bar,
                             on_stop=[bar.close, *([live.stop] if live is not None else [])],
                             flight_rows=flight_rows,
-                            aero_coupling=coupling_of(args, vehicle))
+                            aero_coupling=coupling_of(args, vehicle), study=study)
     finally:
         domain.close()
+        if studies is not None:
+            # A run that ends without its study (refused, failed, interrupted) stops it at its
+            # next finished batch rather than waiting for every sample.
+            cancel.set()
+            studies.shutdown(wait=True, cancel_futures=True)
     if outcome.outcome == "interrupted" and pool is not None:
         pool.shutdown(cancel_futures=True)
         pool = None
@@ -349,7 +418,8 @@ def run(args: argparse.Namespace) -> int:
     boundary = judged["stability_boundary"]
     bag = bag_file(out_dir)
     if code == EXIT_OK:
-        problems = bag_problems(out_dir, parameters, final, coupling_of(args, vehicle))
+        problems = bag_problems(out_dir, parameters, final, coupling_of(args, vehicle),
+                                study=args.montecarlo is not None)
         if problems:
             code = EXIT_FAILED
             failure = "the recorded run is incomplete: " + "; ".join(problems)
@@ -380,6 +450,10 @@ def run(args: argparse.Namespace) -> int:
         "aero_damping": vehicle.damping_speed is not None,
         "flight_speed_m_s": vehicle.damping_speed,
     })
+    montecarlo = None
+    if study is not None and study.done() and study.exception() is None:
+        montecarlo = json.loads(study.result())
+    document["montecarlo"] = montecarlo
     document["namespace"] = namespace or "/"
     document["sim_time"] = bool(args.sim_time)
     document["logs_dir"] = str(log_dir) if log_dir.is_dir() else None
@@ -397,6 +471,8 @@ def run(args: argparse.Namespace) -> int:
             print(f"verdict: λ = {verdict['lambda_N']:.1f} N"
                   + ("" if margin is None else f", margin {margin:+.1f} %")
                   + f" ({verdict['source'].replace('_', ' ')})")
+        if montecarlo is not None:
+            print(_montecarlo_line(montecarlo, namespace))
         if log_dir.is_dir():
             print(f"logs: {log_dir}/")
         if report_dir is not None:
@@ -409,19 +485,62 @@ def run(args: argparse.Namespace) -> int:
     return code
 
 
+class StudyCancelledError(Exception):
+    """The run ended before its Monte Carlo study did."""
+
+
+def montecarlo_summary_text(vehicle: Vehicle, path: Path, samples: int, seed: int,
+                            workers: int | None, resolution: str,
+                            cancel: threading.Event | None = None) -> str:
+    """The JSON text of the Monte Carlo study ``launchdiv montecarlo PATH --samples N --seed S
+    --json`` prints (the same settings, the same document), run on the embedded cluster of
+    ``workers`` processes (0: in this process). ``cancel`` set: StudyCancelledError at the next
+    finished batch (the cluster is closed on the way out)."""
+    import hashlib
+
+    from launchdiv_ros.cli.common import json_text
+    from launchdiv_ros.study.engine import run_montecarlo
+
+    def progress(done: int, total: int) -> None:
+        if cancel is not None and cancel.is_set():
+            raise StudyCancelledError(f"stopped after {done} of {total} samples")
+
+    settings = {"source": path.name, "source_sha256": hashlib.sha256(path.read_bytes()).hexdigest()}
+    study = run_montecarlo(vehicle, samples, seed=seed, workers=workers, resolution=resolution,
+                           settings=settings, progress=progress)
+    return json_text(study.summary.document())
+
+
+def _montecarlo_line(document: dict[str, Any], namespace: str) -> str:
+    margin = document["margin"]
+    below = document["probability_margin_below_zero"]
+    parts = [f"Monte Carlo ({document['samples']} samples, seed {document['seed']}): margin"]
+    if margin.get("count"):
+        parts.append(f" p05 {margin['p05']:+.1f} %, p50 {margin['p50']:+.1f} %")
+    else:
+        parts.append(" none found")
+    if below.get("estimate") is not None:
+        parts.append(f", P(margin < 0) = {below['estimate']:.3g} [{below['ci_low']:.3g}, "
+                     f"{below['ci_high']:.3g}]")
+    parts.append(f"; on {topics.in_namespace(topics.MONTECARLO_SUMMARY, namespace)}")
+    return "".join(parts)
+
+
 def bag_problems(out_dir: Path, parameters: dict[str, dict[str, Any]],
-                 final: messages.SweepVerdict | None, aero_coupling: str = "strip"
-                 ) -> list[str]:
+                 final: messages.SweepVerdict | None, aero_coupling: str = "strip", *,
+                 study: bool = False) -> list[str]:
     """What the bag of a finished run lacks, in words ([] when it holds the whole run): a topic
-    of the contract that a node of this graph publishes with its ``aero_coupling``, a run's
-    sample (the offline analysis finds gaps and disagreements), a sample the monitor lost."""
+    of the contract that a node of this graph publishes with its ``aero_coupling`` (with
+    ``study``, the Monte Carlo summary the supervisor published), a run's sample (the offline
+    analysis finds gaps and disagreements), a sample the monitor lost."""
     from launchdiv_ros.bag import BagReader
     from launchdiv_ros.report.analyze import analyze_bag
 
     problems: list[str] = []
     try:
         reader = BagReader(out_dir)
-        expected = topics.expected_topics(parameters, aero_coupling)
+        expected = [*topics.expected_topics(parameters, aero_coupling),
+                    *([topics.MONTECARLO_SUMMARY] if study else [])]
         empty = [name for name in expected
                  if name not in reader.topics or reader.topics[name].message_count == 0]
         if empty:

@@ -25,6 +25,7 @@ the two topics have no joint order).
 
 from __future__ import annotations
 
+import json
 import math
 import os
 from collections.abc import Iterable
@@ -133,6 +134,7 @@ class AnalysisReport:
     rtol: float
     notes: tuple[str, ...] = field(default=())
     flight: Any = None  # report.flight.FlightCheck of a bag that records the flight margin
+    montecarlo: dict[str, Any] | None = None  # the Monte Carlo summary the run published
 
     @property
     def judged_runs(self) -> int:
@@ -159,6 +161,7 @@ class AnalysisReport:
             "sweeps": [s.to_dict() for s in self.sweeps],
             "notes": list(self.notes),
             "flight": None if self.flight is None else self.flight.to_dict(),
+            "montecarlo": self.montecarlo,
         }
 
 
@@ -535,6 +538,7 @@ def analyze_bag(
         notes.extend(flight_record.notes)
         # the live margin is recomputed exactly: the angles' tolerance does not apply
         flight_check = check_flight(flight_record, alarm=recorded_alarm(reader))
+    study = montecarlo_summary(reader, notes)
     return AnalysisReport(
         flight=flight_check,
         bag=str(bag),
@@ -545,4 +549,32 @@ def analyze_bag(
         atol_rad=atol_rad,
         rtol=rtol,
         notes=tuple(notes),
+        montecarlo=study,
     )
+
+
+def montecarlo_summary(reader: BagReader, notes: list[str]) -> dict[str, Any] | None:
+    """The last Monte Carlo summary recorded in the bag (``launchdiv run --montecarlo``): its
+    JSON document, or None (with a note when one was recorded but does not read as one). It is
+    reported as recorded, not recomputed: ``launchdiv montecarlo`` with the summary's seed and
+    settings reproduces it."""
+    topic = topics.MONTECARLO_SUMMARY
+    if topic not in reader.topics:
+        return None
+    if reader.topics[topic].type != topics.STRING:
+        notes.append(f"{topic}: type {reader.topics[topic].type}, not {topics.STRING}: skipped")
+        return None
+    last = None
+    for message in reader.messages([topic], decode=True):
+        last = message
+    if last is None:
+        return None
+    try:
+        document = json.loads(str(last.message.data))
+    except (AttributeError, ValueError) as err:
+        notes.append(f"{topic}: the summary is not JSON ({type(err).__name__}): skipped")
+        return None
+    if not isinstance(document, dict) or "samples" not in document or "margin" not in document:
+        notes.append(f"{topic}: not a Monte Carlo summary document: skipped")
+        return None
+    return document
