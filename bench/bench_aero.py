@@ -1,16 +1,21 @@
-"""Benchmark of the panel solver: assembly, solve and their ratio to a plain LU solve.
+"""Benchmark of the panel solver: assembly, solve, loads and their ratios to a plain LU solve.
 
-Run: ``.venv/bin/python bench/bench_aero.py [--quick]``. For the sample vehicle at each mesh
-resolution it prints the panel count, the unknowns actually solved (the y → −y half system),
-the assembly and solve times (best of several runs) and the ratio
-(assembly + solve) / (numpy LU solve of a random dense matrix of P × P), measured in the same
-run so the machine's load cancels. Targets: default resolution ≥ 2000 panels in
-< 2 s, ratio ≤ 3. It then prints the memory model and how far the panel count goes in 8 GB.
+Run: ``.venv/bin/python bench/bench_aero.py [--quick]``. For the sample vehicle's loads mesh
+(the one the station loads are solved on) at each resolution it prints the panel count, the
+unknowns actually solved (the y → −y half system), the influence assembly (compiled kernel, and
+the numpy blocks it replaced for comparison), the solve (LU factorisation and substitution),
+the loads (surface velocities, pressures, the segment integration: the rest of
+``station_loads``), each the best of several runs, and the ratios to numpy's LU solve of a
+random dense system of the same unknowns, measured in the same run so the machine's load
+cancels. Targets: assembly ≤ 1 × LU on the default mesh; assembly + solve + loads ≤ 3 × LU on
+the default and fine meshes; the default mesh ≥ 2000 panels in < 2 s. Then what a fresh process
+pays for its first compiled assembly, the α sweep, the memory model.
 """
 
 from __future__ import annotations
 
 import argparse
+import subprocess
 import sys
 import time
 import tracemalloc
@@ -18,12 +23,34 @@ from pathlib import Path
 
 import numpy as np
 
+from launchdiv_ros.core.aero import sections, solver
 from launchdiv_ros.core.aero.mesh import Resolution, mesh_vehicle
 from launchdiv_ros.core.aero.solver import clear_cache, solve_flow, unit_solution
 from launchdiv_ros.core.io import load_vehicle
 
 SAMPLE = Path(__file__).resolve().parent.parent / "test" / "data" / "legacy_sample_vehicle.yaml"
 MEMORY_BUDGET = 8e9  # bytes
+ASSEMBLY_TARGET = 1.0  # × LU, default mesh
+END_TO_END_TARGET = 3.0  # × LU, default and fine meshes
+
+# A fresh interpreter's first compiled assembly of the default mesh: the numba import and the
+# load of the cached machine code come on top of the arithmetic.
+FRESH = """
+import time, numpy as np
+from launchdiv_ros.core.aero import solver
+from launchdiv_ros.core.aero.mesh import Resolution, mesh_vehicle
+from launchdiv_ros.core.io import load_vehicle
+vehicle = load_vehicle({path!r})
+mesh = mesh_vehicle(vehicle.geometry, Resolution.preset("default"))
+rows = solver._symmetry_representatives(mesh)
+images = np.asarray(mesh.mirror_index)[rows]
+times = []
+for _ in range(2):
+    start = time.perf_counter()
+    solver._assemble(mesh, rows, solver.BASE_STREAM_TUBE, images, compiled=True)
+    times.append(time.perf_counter() - start)
+print(*times)
+"""
 
 
 def numpy_lu_seconds(size: int, repeats: int) -> float:
@@ -39,37 +66,72 @@ def numpy_lu_seconds(size: int, repeats: int) -> float:
     return best
 
 
+def numpy_assembly_seconds(mesh, mach: float) -> float:
+    """One assembly of the half system by the numpy blocks (the path the kernel replaced)."""
+    stretched = mesh.stretched(1.0 / np.sqrt(1.0 - mach * mach))
+    rows = solver._symmetry_representatives(stretched)
+    images = np.asarray(stretched.mirror_index)[rows]
+    start = time.perf_counter()
+    solver._assemble(stretched, rows, solver.BASE_STREAM_TUBE, images, compiled=False)
+    return time.perf_counter() - start
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="coarse and default only")
     args = parser.parse_args()
     vehicle = load_vehicle(str(SAMPLE))
+    mach = vehicle.flight.mach
     names = ["coarse", "default"] if args.quick else ["coarse", "default", "fine"]
-    print(f"sample vehicle {vehicle.name}, M = {vehicle.flight.mach:g}")
-    print(f"{'resolution':>10} {'panels':>7} {'unknowns':>8} {'assembly s':>11} {'solve s':>8} "
-          f"{'total s':>8} {'LU(P) s':>8} {'ratio':>6} {'LU(P/2) s':>9} {'ratio½':>7}")
+    print(f"sample vehicle {vehicle.name}, M = {mach:g}; times are the best of the repeats, "
+          f"ratios against LU(N) of the N unknowns solved, in this run")
+    print(f"{'resolution':>10} {'panels':>7} {'N':>5} {'assembly':>9} {'(numpy)':>8} "
+          f"{'solve':>7} {'loads':>7} {'total':>7} {'LU(N)':>7} {'asm/LU':>7} {'total/LU':>8}")
     rows = []
+    status = 0
     for name in names:
-        mesh = mesh_vehicle(vehicle.geometry, Resolution.preset(name))
+        mesh = sections.loads_mesh(vehicle, name)
         repeats = 3 if mesh.panel_count < 5000 else 2
         best = None
         for _ in range(repeats):
             clear_cache()
-            unit = unit_solution(mesh, vehicle.flight.mach)
-            if best is None or unit.assembly_seconds + unit.solve_seconds < \
-                    best.assembly_seconds + best.solve_seconds:
-                best = unit
+            start = time.perf_counter()
+            sections.station_loads(vehicle, resolution=name)
+            total = time.perf_counter() - start
+            unit = unit_solution(mesh, mach)  # cached: the solve just done
+            loads = total - unit.assembly_seconds - unit.solve_seconds
+            if best is None or total < best[0]:
+                best = (total, unit.assembly_seconds, unit.solve_seconds, loads, unit.unknowns)
         assert best is not None
-        lu_full = numpy_lu_seconds(mesh.panel_count, repeats)
-        lu_half = numpy_lu_seconds(best.unknowns, repeats)
-        total = best.assembly_seconds + best.solve_seconds
-        rows.append((name, mesh.panel_count, total))
-        print(f"{name:>10} {mesh.panel_count:7d} {best.unknowns:8d} {best.assembly_seconds:11.3f} "
-              f"{best.solve_seconds:8.3f} {total:8.3f} {lu_full:8.3f} {total / lu_full:6.2f} "
-              f"{lu_half:9.3f} {total / lu_half:7.2f}")
+        total, assembly, solve, loads, unknowns = best
+        reference = numpy_assembly_seconds(mesh, mach)
+        lu = numpy_lu_seconds(unknowns, repeats + 2)
+        rows.append((name, mesh.panel_count, assembly + solve))
+        print(f"{name:>10} {mesh.panel_count:7d} {unknowns:5d} {assembly:9.3f} {reference:8.3f} "
+              f"{solve:7.3f} {loads:7.3f} {total:7.3f} {lu:7.3f} {assembly / lu:7.2f} "
+              f"{total / lu:8.2f}")
+        if name == "default":
+            met = assembly / lu <= ASSEMBLY_TARGET
+            status |= not met
+            print(f"{'':>10} target assembly ≤ {ASSEMBLY_TARGET:g} × LU(N) on the default mesh: "
+                  f"{'met' if met else 'NOT met'} ({assembly / lu:.2f})")
+        if name in ("default", "fine"):
+            met = total / lu <= END_TO_END_TARGET
+            status |= not met
+            print(f"{'':>10} target assembly + solve + loads ≤ {END_TO_END_TARGET:g} × LU(N) on "
+                  f"the {name} mesh: {'met' if met else 'NOT met'} ({total / lu:.2f})")
+
+    fresh = subprocess.run([sys.executable, "-c", FRESH.format(path=str(SAMPLE))],
+                           capture_output=True, text=True, check=True).stdout.split()
+    first, second = (float(t) for t in fresh)
+    print(f"a fresh process's first compiled assembly (default mesh): {first:.3f} s, its "
+          f"second {second:.3f} s: the numba import and the cached code's load cost "
+          f"{first - second:.2f} s once per process (the first compile after an install or an "
+          f"edit of influence_kernels.py takes ~10 s more and is cached)")
 
     default = next(r for r in rows if r[0] == "default")
     verdict = "met" if default[1] >= 2000 and default[2] < 2.0 else "NOT met"
+    status |= verdict != "met"
     print(f"target default ≥ 2000 panels in < 2 s: {verdict} ({default[1]} panels, "
           f"{default[2]:.2f} s)")
 
@@ -106,7 +168,7 @@ def main() -> int:
     print(f"memory model 2·P² B + {b / 1e6:.0f} MB: 8 GB holds about {max_panels} panels "
           f"({max_panels // 2} unknowns); its LU alone would take ≈ {projected:.0f} s here "
           f"(n³ from LU(2000) = {lu_small:.3f} s)")
-    return 0
+    return status
 
 
 if __name__ == "__main__":

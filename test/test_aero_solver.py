@@ -236,3 +236,52 @@ def test_bad_requests_raise_input_errors():
     bad.mirror_index = bad.wake_edges = bad.wake_upper = bad.wake_lower = np.zeros(0, dtype=int)
     with pytest.raises(MeshError, match="panel count"):
         solve_flow(bad, 0.0, 0.0)
+
+
+def _both_assemblies(mesh, mach: float, symmetric: bool):
+    from launchdiv_ros.core.aero import solver
+
+    stretched = mesh.stretched(1.0 / math.sqrt(1.0 - mach * mach))
+    reps = solver._symmetry_representatives(stretched) if symmetric else None
+    rows = np.arange(stretched.panel_count) if reps is None else reps
+    images = None if reps is None else np.asarray(stretched.mirror_index)[reps]
+    return [solver._assemble(stretched, rows, solver.BASE_STREAM_TUBE, images, compiled=flag)
+            for flag in (False, True)]
+
+
+@pytest.mark.parametrize("case", ["spheroid", "sample_coarse"])
+def test_compiled_assembly_matches_numpy(case, monkeypatch):
+    """The numba kernel and the numpy blocks build the same matrices and the same solution.
+
+    Entries to 1e-12 of the matrix's largest (a folded entry that nearly cancels carries the
+    round-off of its larger parts); the solution (μ, velocities, loads) to 1e-12 relative."""
+    from samples import SAMPLE
+
+    from launchdiv_ros.core.aero import sections, solver
+    from launchdiv_ros.core.io import load_vehicle
+
+    if case == "spheroid":
+        mesh, mach = spheroid_mesh(2.0, 0.5, 16, 12), 0.3
+    else:
+        vehicle = load_vehicle(str(SAMPLE))
+        mesh, mach = sections.loads_mesh(vehicle, "coarse"), vehicle.flight.mach
+    for symmetric in (True, False):
+        reference, compiled = _both_assemblies(mesh, mach, symmetric)
+        for name in ("doublet", "source", "tube_source"):
+            a, b = getattr(reference, name), getattr(compiled, name)
+            assert a.shape == b.shape
+            np.testing.assert_allclose(b, a, rtol=1e-12, atol=1e-12 * np.abs(a).max(initial=0.0))
+    flows = []
+    for threshold in (10**18, 0):  # numpy everywhere, then compiled everywhere
+        monkeypatch.setattr(solver, "COMPILED_PAIRS", threshold)
+        clear_cache()
+        flows.append(solve_flow(mesh, mach, 0.05))
+    clear_cache()
+    reference, compiled = flows
+    for name in ("mu", "velocity", "cp", "dcp_dalpha"):
+        a, b = getattr(reference, name), getattr(compiled, name)
+        np.testing.assert_allclose(b, a, rtol=1e-12, atol=1e-12 * np.abs(a).max(initial=0.0))
+    assert compiled.normal_force_slope_on_q == pytest.approx(
+        reference.normal_force_slope_on_q, rel=1e-12)
+    assert compiled.pitching_moment_slope_on_q == pytest.approx(
+        reference.pitching_moment_slope_on_q, rel=1e-12)

@@ -32,7 +32,12 @@ import scipy.linalg
 import scipy.sparse
 from numpy.typing import NDArray
 
-from launchdiv_ros.core.aero.influence import doublet_exact, influence_block, source_exact
+from launchdiv_ros.core.aero.influence import (
+    FAR_FIELD_FACTOR,
+    doublet_exact,
+    influence_block,
+    source_exact,
+)
 from launchdiv_ros.core.errors import InputError, MeshError, UnsupportedError
 
 if TYPE_CHECKING:
@@ -47,6 +52,13 @@ WAKE_LENGTH_FACTOR = 1000.0
 #: Rows of the influence matrix assembled at once (bounds the memory of one block).
 _BLOCK_ENTRIES = 1_500_000
 _CACHE_SIZE = 32
+#: Panel pairs (rows × panels) from which the influence matrices are assembled by the compiled
+#: kernel (:mod:`.influence_kernels`), about ten times faster than numpy per pair. Below it the
+#: numpy blocks stay: the first compiled call in a process pays the numba import and the load of
+#: the cached machine code, about 0.5 s, which numpy's ~0.12 µs per pair only exceeds from a
+#: few million pairs. The sample's coarse mesh (1.2e5 pairs) stays in numpy; its default mesh
+#: (2.9e6) and anything finer are compiled (every later solve in the process gains ~0.3 s).
+COMPILED_PAIRS = 1_000_000
 #: ``PanelMesh.component`` code of the flat base face.
 BASE_COMPONENT = 1
 #: Base models: the rim wake as a stream tube (Kutta doublet + the sources that make it the
@@ -253,13 +265,22 @@ class _Assembly:
 
 def _assemble(mesh: PanelMesh, rows: IntArray, base_model: str,
               images: IntArray | None = None,
-              progress: Callable[[int, int], None] | None = None) -> _Assembly:
+              progress: Callable[[int, int], None] | None = None,
+              *, compiled: bool | None = None) -> _Assembly:
     """The doublet and source influence matrices at the control points of ``rows``.
 
     With ``images`` (the mirror panel of every row panel, rows being the kept half) each block
     is folded as it is built: column j of the half system is A[:, j] + A[:, image(j)], so only
     the half matrices (rows × rows) are ever stored.
+
+    ``compiled`` chooses the numba kernel (:mod:`.influence_kernels`) or the numpy blocks
+    (:mod:`.influence`); they agree to round-off. None: the kernel from COMPILED_PAIRS panel
+    pairs on (see there), numpy below.
     """
+    if compiled is None:
+        compiled = rows.size * mesh.panel_count >= COMPILED_PAIRS
+    if compiled:
+        return _assemble_compiled(mesh, rows, base_model, images, progress)
     centroids, normals, areas = mesh.centroids, mesh.normals, mesh.areas
     corners = mesh.corners
     diameters = _panel_diameters(corners)
@@ -301,6 +322,45 @@ def _assemble(mesh: PanelMesh, rows: IntArray, base_model: str,
                 folded[:, distinct] += full[:, images[distinct]]
         if progress is not None:  # rows assembled so far: the slow part of a fine mesh
             progress(start + m, rows.size)
+    return _Assembly(matrix, sources, tube_sources, tube_normals)
+
+
+def _assemble_compiled(mesh: PanelMesh, rows: IntArray, base_model: str,
+                       images: IntArray | None,
+                       progress: Callable[[int, int], None] | None) -> _Assembly:
+    """:func:`_assemble` by the compiled kernel, all rows in one parallel pass."""
+    from launchdiv_ros.core.aero import influence_kernels
+
+    centroids = np.asarray(mesh.centroids)
+    corners = np.ascontiguousarray(mesh.corners)
+    n = centroids.shape[0]
+    panels = np.empty((8, n))
+    panels[0:3] = centroids.T
+    panels[3:6] = np.asarray(mesh.normals).T
+    panels[6] = np.asarray(mesh.areas) / (4.0 * np.pi)
+    panels[7] = (FAR_FIELD_FACTOR * _panel_diameters(corners)) ** 2
+    wake = _wakes(mesh, base_model)
+    tube = np.ascontiguousarray(wake.corners[wake.tube])
+    tube_normals = np.cross(tube[:, 2] - tube[:, 0], tube[:, 3] - tube[:, 1])
+    tube_normals /= np.maximum(np.linalg.norm(tube_normals, axis=1), 1e-300)[:, None]
+    tube_centroids = tube.mean(axis=1)
+    if images is None:
+        columns = np.arange(n, dtype=np.int64)
+        image_columns = np.full(n, -1, dtype=np.int64)
+    else:
+        columns = np.asarray(rows, dtype=np.int64)
+        image_columns = np.where(images != rows, images, -1).astype(np.int64)
+    matrix = np.empty((rows.size, columns.size))
+    sources = np.empty((rows.size, columns.size))
+    tube_sources = np.empty((rows.size, wake.tube.size))
+    influence_kernels.assemble(
+        np.ascontiguousarray(centroids[rows]), np.asarray(rows, dtype=np.int64), columns,
+        image_columns, panels, corners, np.ascontiguousarray(wake.corners),
+        np.asarray(mesh.wake_upper, dtype=np.int64), np.asarray(mesh.wake_lower, dtype=np.int64),
+        tube, np.ascontiguousarray(tube_centroids), np.ascontiguousarray(tube_normals), matrix,
+        sources, tube_sources)
+    if progress is not None:  # one pass: all rows at once
+        progress(rows.size, rows.size)
     return _Assembly(matrix, sources, tube_sources, tube_normals)
 
 
