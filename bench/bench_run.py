@@ -1,7 +1,10 @@
 """Benchmarks of the ROS 2 service, figures printed from this run.
 
-1. ``launchdiv run`` end to end on the sample vehicle: wall time with separate processes (target
-   < 10 s) and with --single-process; the verdict must equal the offline sweep.
+1. ``launchdiv run`` end to end on the sample vehicle against ``launchdiv divergence`` on it,
+   measured in this run (target: separate processes, report included, ≤ 2 × divergence), with
+   --no-report and --single-process beside it, the λ_div of each (equal to the offline one), and
+   where the run's time went: the command's timeline (``--json``) and the nodes' ``up:`` log
+   lines give process start, imports, construction, the waits, the sweep, shutdown, report.
 2. Streaming: the response node at 10,000 samples/s (Δt = 1e-4 s, real_time_factor 1) with 100
    stations for 10 s of simulated time, one process per node (response, monitor, recorder); counts
    in the monitor (samples judged, lost) and in the bag, the achieved rate, and each process's
@@ -16,6 +19,7 @@ import argparse
 import json
 import math
 import os
+import re
 import subprocess
 import sys
 import tempfile
@@ -43,42 +47,151 @@ def cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / CLK_TCK
 
 
-def bench_run() -> None:
-    from launchdiv_ros.core.divergence import divergence_sweep
-    from launchdiv_ros.core.io import load_vehicle
-    from launchdiv_ros.core.pipeline import prepare
+RUN_TARGET = 2.0  # `launchdiv run` (separate processes, report) ≤ this × `launchdiv divergence`
+NODE_UP = re.compile(r"\[(\d+\.\d+)\] \[(\w+)\]: up: process start ([\d.na]+), imports done "
+                     r"([\d.]+), constructed ([\d.]+)")
+NODE_DOWN = re.compile(r"down: stop ([\d.na]+),(?: drained [\d.]+,)? closed ([\d.]+)")
+LOG_LINE = re.compile(r"\[(\d+\.\d+)\] \[(\w+)\]: (.*)")
 
-    sample = ROOT / "test" / "data" / "legacy_sample_vehicle.yaml"
-    vehicle = load_vehicle(str(sample))
-    a = vehicle.analysis
+
+def _timed(command: list[str]) -> tuple[float, float, subprocess.CompletedProcess]:
+    """(epoch start, wall s, the finished process) of one command in the isolated domain."""
+    start = time.time()
     t0 = time.perf_counter()
-    ready = prepare(vehicle)
-    offline = divergence_sweep(ready.basis, ready.loads, a.lambda_values,
-                               math.radians(vehicle.flight.alpha_deg), a.time_step, a.end_time,
-                               a.compare_time, vehicle.flight.reference_lambda)
-    offline_s = time.perf_counter() - t0
-    print(f"offline sweep (prepare + {len(a.lambda_values)} runs): {offline_s:.2f} s, "
-          f"λ_div = {offline.lambda_div:.2f} N")
-    for mode in ([], ["--no-report"], ["--single-process"]):
-        with tempfile.TemporaryDirectory() as tmp:
-            out = Path(tmp) / "bag"
-            t0 = time.perf_counter()
-            proc = subprocess.run(
-                [str(ROOT / ".venv/bin/launchdiv"), "run", "--out", str(out), "--json", *mode],
-                env=rh.isolated_env(), capture_output=True, text=True, timeout=300,
-            )
-            wall = time.perf_counter() - t0
-            doc = json.loads(proc.stdout)
-            worst = max(abs(r["delta_phi_rad"] - o.delta_phi)
-                        for r, o in zip(doc["runs"], offline.runs, strict=True))
-            label = {(): "separate processes", ("--no-report",): "separate processes, no report",
-                     ("--single-process",): "single process"}[tuple(mode)]
-            print(f"launchdiv run ({label}): {wall:.2f} s wall in all, {doc['wall_time_s']:.2f} s "
-                  f"graph up to verdict and stop (the rest: start-up, report) "
-                  f"(exit {proc.returncode}), "
-                  f"λ_div = {doc['lambda_div_N']:.2f} N (offline {offline.lambda_div:.2f}), "
-                  f"max |Δφ online − offline| = {worst:.2e} rad, bag written: "
-                  f"{doc['bag_written']}")
+    proc = subprocess.run(command, env=rh.isolated_env(), capture_output=True, text=True,
+                          timeout=300)
+    return start, time.perf_counter() - t0, proc
+
+
+def _node_events(log_dir: Path) -> dict[str, dict[str, float]]:
+    """Per node, epoch times of its start-up stages and of the log lines the breakdown uses."""
+    events: dict[str, dict[str, float]] = {}
+    markers = {"modal basis received": "modes_in", "loads received": "loads_in",
+               "autostart: sweep": "sweep_start", "published": "published",
+               "surface published": "surface"}
+    for path in sorted(log_dir.glob("*.log")):
+        for line in path.read_text(errors="replace").splitlines():
+            down = NODE_DOWN.search(line)
+            if down:
+                events.setdefault(path.stem, {}).update(
+                    {"stop": float(down[1]), "closed": float(down[2])})
+                continue
+            up = NODE_UP.search(line)
+            if up:
+                events.setdefault(up[2], {}).update({
+                    "process_start": float(up[3]), "imported": float(up[4]),
+                    "constructed": float(up[5])})
+                continue
+            entry = LOG_LINE.search(line)
+            if entry is None:
+                continue
+            for text, key in markers.items():
+                if entry[3].startswith(text):
+                    events.setdefault(entry[2], {}).setdefault(key, float(entry[1]))
+    return events
+
+
+def print_breakdown(launched: float, ended: float, doc: dict,
+                    nodes: dict[str, dict[str, float]]) -> None:
+    """Where the wall time of one `launchdiv run` went, from the command's timeline (--json)
+    and the nodes' log lines (:func:`_node_events`; all epoch seconds, one clock)."""
+    t = doc["timeline"]
+
+    def span(a: float | None, b: float | None) -> str:
+        return "   n/a" if a is None or b is None else f"{b - a:6.2f}"
+
+    print(f"  {'stage':58s} {'s':>6}  (from the command's launch)")
+    rows = [
+        ("command: interpreter start + imports", launched, t.get("command_start")),
+        ("command: vehicle, ROS init, the supervisor joins the domain",
+         t.get("command_start"), t.get("joined")),
+        ("graph: node processes spawned (and the figure pool's)", t.get("joined"),
+         t.get("nodes_started")),
+    ]
+    for label, a, b in rows:
+        print(f"  {label:58s} {span(a, b)}  at {b - launched if b else math.nan:5.2f}")
+    for name, e in sorted(nodes.items(), key=lambda kv: kv[1].get("constructed", 0.0)):
+        if "constructed" not in e:
+            continue
+        start = e["process_start"] if math.isfinite(e["process_start"]) else t["nodes_started"]
+        print(f"    {name:26s} process start {start - launched:5.2f}, imports "
+              f"{e['imported'] - start:5.2f} s, ROS init + construction "
+              f"{e['constructed'] - e['imported']:5.2f} s, up at {e['constructed'] - launched:5.2f}"
+              + "".join(f", {k} at {e[k] - launched:5.2f}"
+                        for k in ("published", "surface", "modes_in", "loads_in", "sweep_start",
+                                  "stop", "closed")
+                        if k in e))
+    response = nodes.get("structural_response_node", {})
+    start = response.get("sweep_start")
+    waits = [
+        ("response up → its inputs received (loads, modes)", response.get("constructed"),
+         max(response.get("loads_in", 0.0), response.get("modes_in", 0.0)) or None),
+        ("inputs → sweep start (recorder and monitor matched)",
+         max(response.get("loads_in", 0.0), response.get("modes_in", 0.0)) or None, start),
+        ("the sweep: start → final verdict at the supervisor", start, t.get("verdict")),
+        ("verdict → the response says its stream ended", t.get("verdict"), t.get("streamed")),
+        ("→ the latched inputs and the surface at the supervisor", t.get("streamed"),
+         t.get("inputs")),
+        ("shutdown: the computing nodes stopped (SIGINT → exit)", t.get("stop_begin"),
+         t.get("compute_stopped")),
+        ("shutdown: the recorder drained, the bag closed, exit", t.get("compute_stopped"),
+         t.get("recorder_stopped")),
+        ("shutdown: the rest (the live bridge, the progress bar)",
+         t.get("recorder_stopped") or t.get("stop_begin"), t.get("stop_end")),
+        ("the bag checked", t.get("stop_end"), t.get("bag_checked")),
+        ("the report's figures and report.md", t.get("bag_checked"), t.get("report_done")),
+        ("command exit", t.get("report_done"), ended),
+    ]
+    for label, a, b in waits:
+        print(f"  {label:58s} {span(a, b)}  at {b - launched if b else math.nan:5.2f}")
+
+
+def bench_run(repeats: int) -> int:
+    sample = str(ROOT / "config" / "sample_vehicle.yaml")
+    launchdiv = str(ROOT / ".venv/bin/launchdiv")
+    walls: dict[str, list[float]] = {"divergence": [], "run": [], "no-report": [],
+                                     "single-process": []}
+    last: dict[str, tuple[float, float, dict, Path]] = {}
+    lambda_div: dict[str, float] = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for k in range(repeats):
+            _, wall, proc = _timed([launchdiv, "divergence", sample, "--json"])
+            walls["divergence"].append(wall)
+            lambda_div["divergence"] = json.loads(proc.stdout)["lambda_div_N"]
+            for mode, flags in (("run", []), ("no-report", ["--no-report"]),
+                                ("single-process", ["--single-process"])):
+                out = Path(tmp) / f"{mode}{k}"
+                launched, wall, proc = _timed([launchdiv, "run", sample, "--out", str(out),
+                                               "--json", *flags])
+                walls[mode].append(wall)
+                doc = json.loads(proc.stdout)
+                if proc.returncode != 0:
+                    print(f"launchdiv run {mode}: exit {proc.returncode}: {doc.get('error')}")
+                    return 1
+                lambda_div[mode] = doc["lambda_div_N"]
+                last[mode] = (launched, launched + wall, doc, _node_events(out / "logs"))
+    best = {k: min(v) for k, v in walls.items()}
+    print(f"sample vehicle, best of {repeats} (load average {os.getloadavg()[0]:.1f} on "
+          f"{os.cpu_count()} cores):")
+    print(f"  launchdiv divergence                       {best['divergence']:6.2f} s")
+    for mode, label in (("run", "separate processes, report"),
+                        ("no-report", "separate processes, no report"),
+                        ("single-process", "single process, report")):
+        print(f"  launchdiv run ({label:30s}) {best[mode]:6.2f} s = "
+              f"{best[mode] / best['divergence']:.2f} × divergence")
+    print(f"  --single-process against the default: {best['single-process'] - best['run']:+.2f} s "
+          f"({best['single-process'] / best['run']:.2f} ×)")
+    spread = max(lambda_div.values()) - min(lambda_div.values())
+    print(f"  λ_div (slope criterion): {lambda_div['divergence']:.1f} N offline, the runs "
+          f"within {spread:.2e} N of it")
+    ratio = best["run"] / best["divergence"]
+    met = ratio <= RUN_TARGET
+    print(f"  target launchdiv run ≤ {RUN_TARGET:g} × launchdiv divergence: "
+          f"{'met' if met else 'NOT met'} ({ratio:.2f})")
+    for mode in ("run", "single-process"):
+        print(f"breakdown of the last `launchdiv run` ({mode}):")
+        print_breakdown(*last[mode])
+    return 0 if met and spread < 1e-6 * abs(lambda_div["divergence"]) else 1
 
 
 def synthetic_inputs(stations: int) -> tuple[StationLoads, messages.DecodedBasis]:
@@ -211,6 +324,8 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--skip-run", action="store_true")
     parser.add_argument("--skip-stream", action="store_true")
+    parser.add_argument("--repeats", type=int, default=2,
+                        help="runs of each command; the best is compared (default 2)")
     parser.add_argument("--seconds", type=float, default=10.0, help="simulated stream length")
     parser.add_argument("--real-time-factor", type=float, default=1.0,
                         help="stream pace (0: as fast as possible, with ack windows)")
@@ -218,11 +333,12 @@ def main() -> int:
     parser.add_argument("--compression", default="lz4", choices=("lz4", "zstd", "none"),
                         help="the recorder's chunk compression (default lz4)")
     args = parser.parse_args()
+    status = 0
     if not args.skip_run:
-        bench_run()
+        status = bench_run(args.repeats)
     if not args.skip_stream:
         bench_stream(args.seconds, args.real_time_factor, not args.no_record, args.compression)
-    return 0
+    return status
 
 
 if __name__ == "__main__":

@@ -28,6 +28,7 @@ import json
 import math
 import os
 import sys
+import time
 import uuid
 from datetime import UTC, datetime
 from pathlib import Path
@@ -43,6 +44,7 @@ from launchdiv_ros.runtime import graph
 if TYPE_CHECKING:
     from launchdiv_ros.core.vehicle import Vehicle
 
+COMMAND_START = time.time()  # this module's imports are done (the timeline's second stage)
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
 DOMAIN_ID_RANGE = (0, 232)  # the ROS 2 domain ids usable on Linux (DDS port arithmetic)
 LOGS_DIR = "logs"  # <out>/logs/<node>.log
@@ -307,6 +309,8 @@ def run(args: argparse.Namespace) -> int:
         if problems:
             code = EXIT_FAILED
             failure = "the recorded run is incomplete: " + "; ".join(problems)
+    timeline = dict(outcome.timeline)
+    timeline["bag_checked"] = time.time()
     report_dir = None
     try:
         if pool is not None and bag.exists() and code != EXIT_INTERRUPTED:
@@ -320,6 +324,7 @@ def run(args: argparse.Namespace) -> int:
     finally:
         if pool is not None:
             pool.shutdown()
+    timeline["report_done"] = time.time()
     document = _document(vehicle, final, out_dir, bag, outcome.wall_s, outcome.exits, failure,
                          code)
     document["sweep_id"] = None if final is None else final.sweep_id
@@ -338,6 +343,11 @@ def run(args: argparse.Namespace) -> int:
     document["sim_time"] = bool(args.sim_time)
     document["logs_dir"] = str(log_dir) if log_dir.is_dir() else None
     document["report"] = None if report_dir is None else str(report_dir)
+    from launchdiv_ros.nodes._base import process_start_time
+
+    # When each stage was reached (epoch s), for bench/bench_run.py's breakdown.
+    document["timeline"] = {"process_start": _finite(process_start_time()),
+                            "command_start": COMMAND_START, **timeline}
     if args.json:
         print(json.dumps(document, indent=2))
     else:

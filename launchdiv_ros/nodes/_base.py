@@ -15,6 +15,7 @@ import signal
 import sys
 import time
 from collections.abc import Callable, Sequence
+from pathlib import Path
 from typing import Any
 
 from launchdiv_ros.core.errors import InputError
@@ -197,6 +198,18 @@ def steady_timer(node: Node, period_s: float, callback: Callable[[], None]) -> A
     return node.create_timer(period_s, callback, clock=steady_clock())
 
 
+def process_start_time() -> float:
+    """When this process started (epoch s, to the kernel's 10 ms tick), from /proc; NaN where
+    there is no /proc."""
+    try:
+        ticks = int(Path("/proc/self/stat").read_text().rsplit(")", 1)[1].split()[19])
+        boot = next(float(line.split()[1]) for line in Path("/proc/stat").read_text().splitlines()
+                    if line.startswith("btime "))
+    except (OSError, ValueError, IndexError, StopIteration):
+        return math.nan
+    return boot + ticks / os.sysconf("SC_CLK_TCK")
+
+
 def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None) -> int:
     """Init rclpy, spin the node until SIGINT or SIGTERM, then close it and clean up; exit code.
 
@@ -212,6 +225,7 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None) -> 
     from launchdiv_ros.core.errors import InputError
     from launchdiv_ros.core.tmm import RootCountError
 
+    imported = time.time()  # the node's module and its imports are loaded by now
     rosenv.prepare()
     rclpy.init(args=list(args) if args is not None else sys.argv,
                signal_handler_options=SignalHandlerOptions.NO)
@@ -227,6 +241,10 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None) -> 
     code = 0
     try:
         node = factory()
+        # Where a node's start-up goes (bench/bench_run.py reads it from the log): process
+        # start, its imports done, constructed (a computing node's first result included).
+        node.get_logger().info(f"up: process start {process_start_time():.3f}, imports done "
+                               f"{imported:.3f}, constructed {time.time():.3f} (epoch s)")
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         while not stop["signal"] and rclpy.ok():
@@ -244,12 +262,16 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None) -> 
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        stopping = time.time()
         if node is not None:
             close = getattr(node, "close", None)
             if close is not None:
                 close()
             node.destroy_node()
         rclpy.try_shutdown()
+        # The shutdown's share of a run (bench/bench_run.py): the stop asked, the node closed.
+        print(f"down: stop {stopping:.3f}, closed {time.time():.3f} (epoch s)", file=sys.stderr,
+              flush=True)
     return code
 
 

@@ -38,6 +38,7 @@ Parameters (all with descriptors):
 from __future__ import annotations
 
 import contextlib
+import math
 import signal
 import sys
 import time
@@ -73,6 +74,7 @@ from launchdiv_ros.nodes._base import (  # noqa: E402
     descriptor,
     die_with_parent,
     graph_key_of,
+    process_start_time,
     steady_timer,
 )
 
@@ -397,6 +399,7 @@ class RecorderNode(Node):
 
 def main(args: Sequence[str] | None = None) -> int:
     """Console script: run until SIGINT/SIGTERM, then finish the bag. Exit 2 on bad input."""
+    imported = time.time()  # the start-up timeline's "imports done"
     rclpy.init(
         args=list(args) if args is not None else sys.argv,
         signal_handler_options=SignalHandlerOptions.NO,
@@ -411,12 +414,16 @@ def main(args: Sequence[str] | None = None) -> int:
     die_with_parent()
     node: RecorderNode | None = None
     code = 0
+    stopping = math.nan
     try:
         node = RecorderNode()
+        node.get_logger().info(f"up: process start {process_start_time():.3f}, imports done "
+                               f"{imported:.3f}, constructed {time.time():.3f} (epoch s)")
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         while not stop["signal"] and rclpy.ok():
             executor.spin_once(timeout_sec=0.05)
+        stopping = time.time()
         # What is still on its way (the last samples, the final verdict) goes in the bag too.
         if rclpy.ok():
             node.drain(lambda: executor.spin_once(timeout_sec=0.02))
@@ -427,10 +434,13 @@ def main(args: Sequence[str] | None = None) -> int:
         print(f"recorder_node: parameter error: {err}".splitlines()[0], file=sys.stderr)
         code = 2
     finally:
+        drained = time.time()
         if node is not None:
             node.close()
             node.destroy_node()
         rclpy.try_shutdown()
+        print(f"down: stop {stopping:.3f}, drained {drained:.3f}, closed {time.time():.3f} "
+              f"(epoch s)", file=sys.stderr, flush=True)
     return code
 
 

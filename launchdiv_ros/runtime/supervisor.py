@@ -211,6 +211,7 @@ class Domain:
         rclpy.init(context=self.context, domain_id=domain_id,
                    signal_handler_options=SignalHandlerOptions.NO)
         self.joined = time.monotonic()
+        self.joined_epoch = time.time()
         self.namespace = namespace
         self.supervisor = Supervisor(self.context, sweep_tag, graph_key, namespace)
         self.executor = SingleThreadedExecutor(context=self.context)
@@ -237,7 +238,9 @@ class GraphRun:
     stale), ``failed`` (a node died, the timeout), ``interrupted`` (Ctrl-C) or ``refused``
     (another launchdiv graph in the domain: ``foreign`` names it); ``failure``: why, in words;
     ``inputs``: the latched loads, frequencies and modes the runs used; ``exits``: the nodes'
-    exit codes; ``wall_s``: from joining the domain to the stop."""
+    exit codes; ``wall_s``: from joining the domain to the stop; ``timeline``: when each stage
+    was reached (epoch s: joined, nodes_started, first_status, verdict, streamed, inputs,
+    stop_begin, stop_end), for the benchmark's breakdown."""
 
     outcome: str
     final: messages.SweepVerdict | None
@@ -246,6 +249,7 @@ class GraphRun:
     failure: str = ""
     foreign: list[str] = field(default_factory=list)
     wall_s: float = 0.0
+    timeline: dict[str, float] = field(default_factory=dict)
 
 
 def run_graph(domain: Domain, nodes: Any, parameters: dict[str, dict[str, Any]], *,
@@ -260,11 +264,18 @@ def run_graph(domain: Domain, nodes: Any, parameters: dict[str, dict[str, Any]],
     wanted_inputs = len(INPUT_TOPICS) - (0 if aero_coupling == "panel" else 1)
     watch = GraphWatch(supervisor.node, graph_node_names(parameters), domain.joined)
     run = GraphRun("complete", None)
+    mark = run.timeline
+    mark["joined"] = domain.joined_epoch
     try:
         nodes.start()
+        mark["nodes_started"] = time.time()
         deadline = domain.joined + timeout_s
         while supervisor.final is None or watch.open:
             domain.spin_once()
+            if supervisor.latest is not None:
+                mark.setdefault("first_status", time.time())
+            if supervisor.final is not None:
+                mark.setdefault("verdict", time.time())
             run.foreign = watch.poll(own_status=supervisor.latest is not None,
                                      verdict=supervisor.final is not None)
             if run.foreign:
@@ -290,6 +301,8 @@ def run_graph(domain: Domain, nodes: Any, parameters: dict[str, dict[str, Any]],
         # The verdict comes at t_compare; the response still streams the rest of the sweep's
         # last run: the graph stops once it says the sweep's stream ended (or it went silent).
         final = supervisor.final
+        if final is not None:
+            mark.setdefault("verdict", time.time())
         while run.outcome == "complete" and final is not None and \
                 final.state != topics.SWEEP_STALE and final.sweep_id not in supervisor.streamed \
                 and time.monotonic() < deadline:
@@ -301,6 +314,7 @@ def run_graph(domain: Domain, nodes: Any, parameters: dict[str, dict[str, Any]],
                 while time.monotonic() < end and final.sweep_id not in supervisor.streamed:
                     domain.spin_once()
                 break
+        mark["streamed"] = time.time()
         # The report draws Fig. 3 from the bag: give the viz node's panel solve time to land;
         # the stability boundary needs the latched loads and modal basis (a verdict can come
         # first).
@@ -308,10 +322,12 @@ def run_graph(domain: Domain, nodes: Any, parameters: dict[str, dict[str, Any]],
         while run.outcome == "complete" and time.monotonic() < end and \
                 not (supervisor.surface and len(supervisor.inputs) == wanted_inputs):
             domain.spin_once()
+        mark["inputs"] = time.time()
     except KeyboardInterrupt:
         run.outcome = "interrupted"
         run.failure = "interrupted"
     finally:
+        mark["stop_begin"] = time.time()
         with StopShield():
             # A refused run's in-process recorder would report closing the bag taken back.
             with contextlib.redirect_stderr(io.StringIO()) if run.foreign else \
@@ -319,6 +335,8 @@ def run_graph(domain: Domain, nodes: Any, parameters: dict[str, dict[str, Any]],
                 run.exits = nodes.stop()
             for stop in on_stop:
                 stop()
+        mark["stop_end"] = time.time()
+        mark.update(getattr(nodes, "stop_times", {}))
     run.wall_s = time.monotonic() - domain.joined
     run.final = supervisor.final or supervisor.latest
     run.inputs = dict(supervisor.inputs)
