@@ -32,7 +32,6 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Literal, NamedTuple
 
 import numpy as np
-import scipy.linalg
 from numpy.typing import NDArray
 
 from launchdiv_ros.core.errors import InputError
@@ -335,6 +334,10 @@ class GustStepper:
         if ops.damped:
             augmented[modes : 2 * modes, modes : 2 * modes] = -self.lambda_N * ops.damping_matrix()
         augmented[modes : 2 * modes, -1] = self.lambda_N * ops.gust * self.alpha0_rad
+        # Imported here: the monitor and the viz node import this module for its small helpers
+        # and never integrate; scipy.linalg is a tenth of a ROS node's start-up.
+        import scipy.linalg
+
         propagator = scipy.linalg.expm(augmented * self.time_step)
         self._phi = propagator[: 2 * modes, : 2 * modes]
         self._gamma = propagator[: 2 * modes, -1]

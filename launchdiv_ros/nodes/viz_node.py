@@ -25,6 +25,7 @@ the markers.
 from __future__ import annotations
 
 import math
+import os
 import sys
 import threading
 from collections.abc import Sequence
@@ -65,6 +66,8 @@ if TYPE_CHECKING:
 
 NODE_NAME = "viz_node"
 HELD_SAMPLES = 10_000  # samples kept while the station positions are not known yet
+SOLUTION_DIR_ENV = "LAUNCHDIV_SOLUTION_DIR"  # core.aero.solver.SOLUTION_DIR_ENV
+SURFACE_WAIT_S = 20.0  # longest wait for the loads before the surface is solved here anyway, s
 
 
 def surface_message(vehicle: Vehicle, resolution: str, mach: float, alpha_deg: float) -> Any:
@@ -131,9 +134,26 @@ class VizNode(Node):
                   topics.qos_profile(topics.RUN_INFO))
         self.add_on_set_parameters_callback(self._validate)
         self.add_post_set_parameters_callback(self._apply)
-        self._solve_surface()
+        # In a graph that shares panel solutions between its processes (core.aero.solver's
+        # SOLUTION_DIR_ENV) the panel-loads node solves the same mesh: the surface waits for its
+        # loads and reads that solution instead of solving beside it (bounded: alone, it solves).
+        self._surface_waits = bool(os.environ.get(SOLUTION_DIR_ENV))
+        self._surface_timer: Any = None
+        if self._surface_waits:
+            self._surface_timer = self.create_timer(SURFACE_WAIT_S, self._surface_after_loads)
+        else:
+            self._solve_surface()
 
     # -- surface -------------------------------------------------------------------------------
+    def _surface_after_loads(self) -> None:
+        """The first surface solve, once the loads arrived (or SURFACE_WAIT_S passed)."""
+        if not self._surface_waits:
+            return
+        self._surface_waits = False
+        if self._surface_timer is not None:
+            self._surface_timer.cancel()
+        self._solve_surface()
+
     def _solve_surface(self) -> None:
         """Solve in a thread: a fine mesh takes seconds and the axis must keep flowing."""
         mach = float(parameter_value(self, "mach"))
@@ -178,6 +198,7 @@ class VizNode(Node):
 
     def _apply(self, parameters: Sequence[Any]) -> None:
         if any(p.name in ("mach", "alpha_deg") for p in parameters):
+            self._surface_waits = False  # solved now, at the new condition
             self._solve_surface()
 
     # -- deformed axis -------------------------------------------------------------------------
@@ -197,6 +218,7 @@ class VizNode(Node):
         self._set_stations(x)
 
     def _on_loads(self, msg: Float64MultiArray) -> None:
+        self._surface_after_loads()
         if self.stations_x is not None:
             return  # the modes' stations are the structure's; loads only stand in until then
         try:

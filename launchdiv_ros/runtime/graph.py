@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import inspect
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -42,6 +43,8 @@ from launchdiv_ros.nodes.registry import FOXGLOVE_BRIDGE, NODES, RECORDER, RESPO
 RECORDER_OUT_PARAMETER = "out_dir"
 STOP_TIMEOUT_S = 15.0  # beyond a node's own flush bound (nodes._base.FLUSH_TIMEOUT_S)
 PARENT_PID_ENV = "LAUNCHDIV_PARENT_PID"
+SOLUTION_DIR_ENV = "LAUNCHDIV_SOLUTION_DIR"  # core.aero.solver.SOLUTION_DIR_ENV
+SOLUTION_DIR = "solutions"  # <log_dir>/solutions/, while the graph runs
 
 
 @dataclass(frozen=True)
@@ -171,9 +174,14 @@ class ProcessGraph:
         # The caller's folder (no temporary one: nothing may be left behind outside the run).
         self.log_dir = Path(log_dir)
         self.log_dir.mkdir(parents=True, exist_ok=True)
+        # The panel-loads and viz nodes solve the same panel problem: the first one's solution
+        # is kept here for the second (core.aero.solver), and removed with the graph.
+        self.solution_dir = self.log_dir / SOLUTION_DIR
+        self.env[SOLUTION_DIR_ENV] = str(self.solution_dir)
         self.processes: dict[str, subprocess.Popen] = {}
         self._logs: list[Any] = []
         self.stopping = False
+        self.stop_times: dict[str, float] = {}  # epoch s each group was stopped (a timeline)
 
     def start(self) -> None:
         params_file = self.log_dir / "params.yaml"
@@ -210,10 +218,14 @@ class ProcessGraph:
         finishes the bag); escalate to SIGTERM / SIGKILL past ``timeout``. Exit codes by name."""
         self.stopping = True
         compute = [n for n in self.processes if n != RECORDER.name]
-        for group in (compute, [n for n in self.processes if n == RECORDER.name]):
+        for label, group in (("compute_stopped", compute),
+                             ("recorder_stopped",
+                              [n for n in self.processes if n == RECORDER.name])):
             self._stop_group(group, timeout)
+            self.stop_times[label] = time.time()
         for log in self._logs:
             log.close()
+        shutil.rmtree(self.solution_dir, ignore_errors=True)
         return {name: p.returncode for name, p in self.processes.items()}
 
     def _stop_group(self, names: list[str], timeout: float) -> None:

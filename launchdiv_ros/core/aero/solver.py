@@ -21,10 +21,12 @@ u = u′/β², v = v′/β, w = w′/β, then the pressure rule is applied on th
 from __future__ import annotations
 
 import hashlib
+import os
 import time
 from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -59,6 +61,7 @@ _CACHE_SIZE = 32
 #: few million pairs. The sample's coarse mesh (1.2e5 pairs) stays in numpy; its default mesh
 #: (2.9e6) and anything finer are compiled (every later solve in the process gains ~0.3 s).
 COMPILED_PAIRS = 1_000_000
+_COMPILED_BLOCK_ROWS = 512  # the compiled assembly's smallest block of rows (progress only)
 #: ``PanelMesh.component`` code of the flat base face.
 BASE_COMPONENT = 1
 #: Base models: the rim wake as a stream tube (Kutta doublet + the sources that make it the
@@ -353,14 +356,23 @@ def _assemble_compiled(mesh: PanelMesh, rows: IntArray, base_model: str,
     matrix = np.empty((rows.size, columns.size))
     sources = np.empty((rows.size, columns.size))
     tube_sources = np.empty((rows.size, wake.tube.size))
-    influence_kernels.assemble(
-        np.ascontiguousarray(centroids[rows]), np.asarray(rows, dtype=np.int64), columns,
-        image_columns, panels, corners, np.ascontiguousarray(wake.corners),
-        np.asarray(mesh.wake_upper, dtype=np.int64), np.asarray(mesh.wake_lower, dtype=np.int64),
-        tube, np.ascontiguousarray(tube_centroids), np.ascontiguousarray(tube_normals), matrix,
-        sources, tube_sources)
-    if progress is not None:  # one pass: all rows at once
-        progress(rows.size, rows.size)
+    points = np.ascontiguousarray(centroids[rows])
+    owners = np.asarray(rows, dtype=np.int64)
+    wake_corners = np.ascontiguousarray(wake.corners)
+    upper = np.asarray(mesh.wake_upper, dtype=np.int64)
+    lower = np.asarray(mesh.wake_lower, dtype=np.int64)
+    tube_centroids = np.ascontiguousarray(tube_centroids)
+    tube_normals = np.ascontiguousarray(tube_normals)
+    # Blocks of rows only so that ``progress`` moves on a large mesh; each is one parallel pass.
+    block = max(_COMPILED_BLOCK_ROWS, -(-rows.size // 16))
+    for start in range(0, rows.size, block):
+        part = slice(start, start + block)
+        influence_kernels.assemble(
+            points[part], owners[part], columns, image_columns, panels, corners, wake_corners,
+            upper, lower, tube, tube_centroids, tube_normals, matrix[part], sources[part],
+            tube_sources[part])
+        if progress is not None:
+            progress(min(start + block, rows.size), rows.size)
     return _Assembly(matrix, sources, tube_sources, tube_normals)
 
 
@@ -592,6 +604,56 @@ def factored_system(mesh: PanelMesh, mach: float, *, use_symmetry: bool = True,
     return system
 
 
+#: A folder where unit solutions are also kept as files, named by their cache key: set (by
+#: runtime.graph.ProcessGraph, in its nodes' environment) when several processes of one graph
+#: solve the same mesh at the same Mach number (the panel-loads node for the loads, the viz node
+#: for the surface's Cp): the second one reads the first one's solution instead of solving again.
+SOLUTION_DIR_ENV = "LAUNCHDIV_SOLUTION_DIR"
+_STORED = ("mu_axial", "mu_normal", "perturbation_axial", "perturbation_normal", "sigma_axial",
+           "sigma_normal")
+
+
+def _stored_path(key: tuple[str, float, bool, str]) -> Path | None:
+    folder = os.environ.get(SOLUTION_DIR_ENV)
+    if not folder:
+        return None
+    name = hashlib.sha1(repr(key).encode()).hexdigest()
+    return Path(folder) / f"unit_{name}.npz"
+
+
+def _load_stored(key: tuple[str, float, bool, str]) -> UnitSolution | None:
+    """The unit solution of ``key`` from $LAUNCHDIV_SOLUTION_DIR, or None (none there, or not
+    readable: then it is solved)."""
+    path = _stored_path(key)
+    if path is None or not path.is_file():
+        return None
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            arrays = {name: np.array(data[name], dtype=float) for name in _STORED}
+            meta = np.array(data["meta"], dtype=float)
+    except (OSError, KeyError, ValueError):
+        return None
+    return UnitSolution(mach=float(meta[0]), unknowns=int(meta[1]), symmetric=bool(meta[2]),
+                        assembly_seconds=0.0, solve_seconds=0.0, **arrays)
+
+
+def _store(key: tuple[str, float, bool, str], solution: UnitSolution) -> None:
+    """Write ``solution`` to $LAUNCHDIV_SOLUTION_DIR (if set): complete or not at all (a
+    temporary file renamed), so a reader never sees half of it."""
+    path = _stored_path(key)
+    if path is None:
+        return
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        partial = path.with_suffix(f".{os.getpid()}.partial")
+        with open(partial, "wb") as f:
+            np.savez(f, meta=np.array([solution.mach, solution.unknowns, solution.symmetric]),
+                     **{name: getattr(solution, name) for name in _STORED})
+        os.replace(partial, path)
+    except OSError:
+        pass  # a folder that cannot be written: the others solve for themselves
+
+
 def unit_solution(mesh: PanelMesh, mach: float, *, use_symmetry: bool = True,
                   base_model: str = BASE_STREAM_TUBE,
                   progress: Callable[[int, int], None] | None = None) -> UnitSolution:
@@ -609,6 +671,12 @@ def unit_solution(mesh: PanelMesh, mach: float, *, use_symmetry: bool = True,
     if cached is not None:
         _CACHE.move_to_end(key)
         return cached
+    stored = _load_stored(key)
+    if stored is not None:
+        _CACHE[key] = stored
+        while len(_CACHE) > _CACHE_SIZE:
+            _CACHE.popitem(last=False)
+        return stored
     system = factored_system(mesh, mach, use_symmetry=use_symmetry, base_model=base_model,
                              progress=progress)
     beta = system.beta
@@ -638,6 +706,7 @@ def unit_solution(mesh: PanelMesh, mach: float, *, use_symmetry: bool = True,
     _CACHE[key] = solution
     while len(_CACHE) > _CACHE_SIZE:
         _CACHE.popitem(last=False)
+    _store(key, solution)
     return solution
 
 
