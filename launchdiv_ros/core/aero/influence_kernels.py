@@ -151,9 +151,9 @@ def _exact(px: float, py: float, pz: float, corners: FloatArray, j: int, cx: flo
 @numba.njit(cache=True, error_model="numpy")
 def _row(px: float, py: float, pz: float, own: int, panels: FloatArray, corners: FloatArray,
          wake_corners: FloatArray, wake_upper: IntArray, wake_lower: IntArray,
-         full_d: FloatArray, full_s: FloatArray, near: IntArray) -> None:
-    """The full doublet and source rows (P,) at P, the centroid of panel ``own`` (``near``:
-    a work array of P indices).
+         full_d: FloatArray, full_s: FloatArray, distance2: FloatArray, near: IntArray) -> None:
+    """The full doublet and source rows (P,) at P, the centroid of panel ``own`` (``distance2``
+    and ``near``: work arrays of P squared distances and P indices).
 
     A function of its own rather than the body of the parallel loop: compiled outside the
     parfor transformation, its far-field loop is vectorised (several times faster)."""
@@ -174,15 +174,10 @@ def _row(px: float, py: float, pz: float, own: int, panels: FloatArray, corners:
         d = dx * nx[j] + dy * ny[j] + dz * nz[j]
         full_d[j] = d * scaled[j] * inv_r * inv_r * inv_r
         full_s[j] = inv_r * -scaled[j]
+        distance2[j] = r2
     count = 0
     for j in range(n):
-        dx = px - cx[j]
-        dy = py - cy[j]
-        dz = pz - cz[j]
-        r2 = dx * dx
-        r2 += dy * dy
-        r2 += dz * dz
-        if r2 < near2[j]:
+        if distance2[j] < near2[j]:
             near[count] = j
             count += 1
     for k in range(count):
@@ -223,9 +218,10 @@ def assemble(points: FloatArray, point_panel: IntArray, columns: IntArray, image
         pz = points[r, 2]
         full_d = np.empty(n)
         full_s = np.empty(n)
+        distance2 = np.empty(n)
         near = np.empty(n, dtype=np.int64)
         _row(px, py, pz, point_panel[r], panels, corners, wake_corners, wake_upper, wake_lower,
-             full_d, full_s, near)
+             full_d, full_s, distance2, near)
         for t in range(tubes):
             tube_source[r, t] = _exact(px, py, pz, tube_corners, t, tube_centroids[t, 0],
                                        tube_centroids[t, 1], tube_centroids[t, 2],
