@@ -343,10 +343,8 @@ def run(args: argparse.Namespace) -> int:
     document["sim_time"] = bool(args.sim_time)
     document["logs_dir"] = str(log_dir) if log_dir.is_dir() else None
     document["report"] = None if report_dir is None else str(report_dir)
-    from launchdiv_ros.nodes._base import process_start_time
-
     # When each stage was reached (epoch s), for bench/bench_run.py's breakdown.
-    document["timeline"] = {"process_start": _finite(process_start_time()),
+    document["timeline"] = {"process_start": _finite(rosenv.process_start_time()),
                             "command_start": COMMAND_START, **timeline}
     if args.json:
         print(json.dumps(document, indent=2))

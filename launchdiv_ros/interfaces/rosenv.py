@@ -8,8 +8,10 @@ imported, unless the user has set them already. Child processes inherit them.
 
 from __future__ import annotations
 
+import math
 import os
 import sys
+from pathlib import Path
 
 DEFAULT_RMW = "rmw_fastrtps_cpp"
 
@@ -21,3 +23,15 @@ def prepare() -> None:
     if prefix not in current:
         os.environ["AMENT_PREFIX_PATH"] = os.pathsep.join([*current, prefix])
     os.environ.setdefault("RMW_IMPLEMENTATION", DEFAULT_RMW)
+
+
+def process_start_time() -> float:
+    """When this process started (epoch s, to the kernel's 10 ms tick), from /proc; NaN where
+    there is no /proc."""
+    try:
+        ticks = int(Path("/proc/self/stat").read_text().rsplit(")", 1)[1].split()[19])
+        boot = next(float(line.split()[1]) for line in Path("/proc/stat").read_text().splitlines()
+                    if line.startswith("btime "))
+    except (OSError, ValueError, IndexError, StopIteration):
+        return math.nan
+    return boot + ticks / os.sysconf("SC_CLK_TCK")

@@ -15,11 +15,11 @@ import signal
 import sys
 import time
 from collections.abc import Callable, Sequence
-from pathlib import Path
 from typing import Any
 
 from launchdiv_ros.core.errors import InputError
 from launchdiv_ros.interfaces import rosenv
+from launchdiv_ros.interfaces.rosenv import process_start_time
 
 rosenv.prepare()
 
@@ -196,18 +196,6 @@ def steady_timer(node: Node, period_s: float, callback: Callable[[], None]) -> A
     from launchdiv_ros.interfaces.graph_auth import steady_clock
 
     return node.create_timer(period_s, callback, clock=steady_clock())
-
-
-def process_start_time() -> float:
-    """When this process started (epoch s, to the kernel's 10 ms tick), from /proc; NaN where
-    there is no /proc."""
-    try:
-        ticks = int(Path("/proc/self/stat").read_text().rsplit(")", 1)[1].split()[19])
-        boot = next(float(line.split()[1]) for line in Path("/proc/stat").read_text().splitlines()
-                    if line.startswith("btime "))
-    except (OSError, ValueError, IndexError, StopIteration):
-        return math.nan
-    return boot + ticks / os.sysconf("SC_CLK_TCK")
 
 
 def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None) -> int:

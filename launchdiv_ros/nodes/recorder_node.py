@@ -67,6 +67,7 @@ from launchdiv_ros.bag import BagWriter, QosProfile  # noqa: E402
 from launchdiv_ros.core.errors import BagError, InputError  # noqa: E402
 from launchdiv_ros.interfaces import auth, frames  # noqa: E402
 from launchdiv_ros.interfaces.draining import drain_subscription, take_queued  # noqa: E402
+from launchdiv_ros.interfaces.rosenv import process_start_time  # noqa: E402
 from launchdiv_ros.nodes._base import (  # noqa: E402
     DOUBLE,
     INTEGER,
@@ -74,7 +75,6 @@ from launchdiv_ros.nodes._base import (  # noqa: E402
     descriptor,
     die_with_parent,
     graph_key_of,
-    process_start_time,
     steady_timer,
 )
 
