@@ -19,6 +19,7 @@ from typing import Any
 
 from launchdiv_ros.core.errors import InputError
 from launchdiv_ros.interfaces import rosenv
+from launchdiv_ros.interfaces.rosenv import process_start_time
 
 rosenv.prepare()
 
@@ -212,6 +213,7 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None) -> 
     from launchdiv_ros.core.errors import InputError
     from launchdiv_ros.core.tmm import RootCountError
 
+    imported = time.time()  # the node's module and its imports are loaded by now
     rosenv.prepare()
     rclpy.init(args=list(args) if args is not None else sys.argv,
                signal_handler_options=SignalHandlerOptions.NO)
@@ -227,6 +229,10 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None) -> 
     code = 0
     try:
         node = factory()
+        # Where a node's start-up goes (bench/bench_run.py reads it from the log): process
+        # start, its imports done, constructed (a computing node's first result included).
+        node.get_logger().info(f"up: process start {process_start_time():.3f}, imports done "
+                               f"{imported:.3f}, constructed {time.time():.3f} (epoch s)")
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         while not stop["signal"] and rclpy.ok():
@@ -244,12 +250,16 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None) -> 
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        stopping = time.time()
         if node is not None:
             close = getattr(node, "close", None)
             if close is not None:
                 close()
             node.destroy_node()
         rclpy.try_shutdown()
+        # The shutdown's share of a run (bench/bench_run.py): the stop asked, the node closed.
+        print(f"down: stop {stopping:.3f}, closed {time.time():.3f} (epoch s)", file=sys.stderr,
+              flush=True)
     return code
 
 

@@ -21,10 +21,12 @@ u = u′/β², v = v′/β, w = w′/β, then the pressure rule is applied on th
 from __future__ import annotations
 
 import hashlib
+import os
 import time
 from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -32,7 +34,12 @@ import scipy.linalg
 import scipy.sparse
 from numpy.typing import NDArray
 
-from launchdiv_ros.core.aero.influence import doublet_exact, influence_block, source_exact
+from launchdiv_ros.core.aero.influence import (
+    FAR_FIELD_FACTOR,
+    doublet_exact,
+    influence_block,
+    source_exact,
+)
 from launchdiv_ros.core.errors import InputError, MeshError, UnsupportedError
 
 if TYPE_CHECKING:
@@ -47,6 +54,14 @@ WAKE_LENGTH_FACTOR = 1000.0
 #: Rows of the influence matrix assembled at once (bounds the memory of one block).
 _BLOCK_ENTRIES = 1_500_000
 _CACHE_SIZE = 32
+#: Panel pairs (rows × panels) from which the influence matrices are assembled by the compiled
+#: kernel (:mod:`.influence_kernels`), about ten times faster than numpy per pair. Below it the
+#: numpy blocks stay: the first compiled call in a process pays the numba import and the load of
+#: the cached machine code, about 0.5 s, which numpy's ~0.12 µs per pair only exceeds from a
+#: few million pairs. The sample's coarse mesh (1.2e5 pairs) stays in numpy; its default mesh
+#: (2.9e6) and anything finer are compiled (every later solve in the process gains ~0.3 s).
+COMPILED_PAIRS = 1_000_000
+_COMPILED_BLOCK_ROWS = 512  # the compiled assembly's smallest block of rows (progress only)
 #: ``PanelMesh.component`` code of the flat base face.
 BASE_COMPONENT = 1
 #: Base models: the rim wake as a stream tube (Kutta doublet + the sources that make it the
@@ -253,13 +268,22 @@ class _Assembly:
 
 def _assemble(mesh: PanelMesh, rows: IntArray, base_model: str,
               images: IntArray | None = None,
-              progress: Callable[[int, int], None] | None = None) -> _Assembly:
+              progress: Callable[[int, int], None] | None = None,
+              *, compiled: bool | None = None) -> _Assembly:
     """The doublet and source influence matrices at the control points of ``rows``.
 
     With ``images`` (the mirror panel of every row panel, rows being the kept half) each block
     is folded as it is built: column j of the half system is A[:, j] + A[:, image(j)], so only
     the half matrices (rows × rows) are ever stored.
+
+    ``compiled`` chooses the numba kernel (:mod:`.influence_kernels`) or the numpy blocks
+    (:mod:`.influence`); they agree to round-off. None: the kernel from COMPILED_PAIRS panel
+    pairs on (see there), numpy below.
     """
+    if compiled is None:
+        compiled = rows.size * mesh.panel_count >= COMPILED_PAIRS
+    if compiled:
+        return _assemble_compiled(mesh, rows, base_model, images, progress)
     centroids, normals, areas = mesh.centroids, mesh.normals, mesh.areas
     corners = mesh.corners
     diameters = _panel_diameters(corners)
@@ -301,6 +325,54 @@ def _assemble(mesh: PanelMesh, rows: IntArray, base_model: str,
                 folded[:, distinct] += full[:, images[distinct]]
         if progress is not None:  # rows assembled so far: the slow part of a fine mesh
             progress(start + m, rows.size)
+    return _Assembly(matrix, sources, tube_sources, tube_normals)
+
+
+def _assemble_compiled(mesh: PanelMesh, rows: IntArray, base_model: str,
+                       images: IntArray | None,
+                       progress: Callable[[int, int], None] | None) -> _Assembly:
+    """:func:`_assemble` by the compiled kernel, all rows in one parallel pass."""
+    from launchdiv_ros.core.aero import influence_kernels
+
+    centroids = np.asarray(mesh.centroids)
+    corners = np.ascontiguousarray(mesh.corners)
+    n = centroids.shape[0]
+    panels = np.empty((8, n))
+    panels[0:3] = centroids.T
+    panels[3:6] = np.asarray(mesh.normals).T
+    panels[6] = np.asarray(mesh.areas) / (4.0 * np.pi)
+    panels[7] = (FAR_FIELD_FACTOR * _panel_diameters(corners)) ** 2
+    wake = _wakes(mesh, base_model)
+    tube = np.ascontiguousarray(wake.corners[wake.tube])
+    tube_normals = np.cross(tube[:, 2] - tube[:, 0], tube[:, 3] - tube[:, 1])
+    tube_normals /= np.maximum(np.linalg.norm(tube_normals, axis=1), 1e-300)[:, None]
+    tube_centroids = tube.mean(axis=1)
+    if images is None:
+        columns = np.arange(n, dtype=np.int64)
+        image_columns = np.full(n, -1, dtype=np.int64)
+    else:
+        columns = np.asarray(rows, dtype=np.int64)
+        image_columns = np.where(images != rows, images, -1).astype(np.int64)
+    matrix = np.empty((rows.size, columns.size))
+    sources = np.empty((rows.size, columns.size))
+    tube_sources = np.empty((rows.size, wake.tube.size))
+    points = np.ascontiguousarray(centroids[rows])
+    owners = np.asarray(rows, dtype=np.int64)
+    wake_corners = np.ascontiguousarray(wake.corners)
+    upper = np.asarray(mesh.wake_upper, dtype=np.int64)
+    lower = np.asarray(mesh.wake_lower, dtype=np.int64)
+    tube_centroids = np.ascontiguousarray(tube_centroids)
+    tube_normals = np.ascontiguousarray(tube_normals)
+    # Blocks of rows only so that ``progress`` moves on a large mesh; each is one parallel pass.
+    block = max(_COMPILED_BLOCK_ROWS, -(-rows.size // 16))
+    for start in range(0, rows.size, block):
+        part = slice(start, start + block)
+        influence_kernels.assemble(
+            points[part], owners[part], columns, image_columns, panels, corners, wake_corners,
+            upper, lower, tube, tube_centroids, tube_normals, matrix[part], sources[part],
+            tube_sources[part])
+        if progress is not None:
+            progress(min(start + block, rows.size), rows.size)
     return _Assembly(matrix, sources, tube_sources, tube_normals)
 
 
@@ -532,6 +604,56 @@ def factored_system(mesh: PanelMesh, mach: float, *, use_symmetry: bool = True,
     return system
 
 
+#: A folder where unit solutions are also kept as files, named by their cache key: set (by
+#: runtime.graph.ProcessGraph, in its nodes' environment) when several processes of one graph
+#: solve the same mesh at the same Mach number (the panel-loads node for the loads, the viz node
+#: for the surface's Cp): the second one reads the first one's solution instead of solving again.
+SOLUTION_DIR_ENV = "LAUNCHDIV_SOLUTION_DIR"
+_STORED = ("mu_axial", "mu_normal", "perturbation_axial", "perturbation_normal", "sigma_axial",
+           "sigma_normal")
+
+
+def _stored_path(key: tuple[str, float, bool, str]) -> Path | None:
+    folder = os.environ.get(SOLUTION_DIR_ENV)
+    if not folder:
+        return None
+    name = hashlib.sha1(repr(key).encode()).hexdigest()
+    return Path(folder) / f"unit_{name}.npz"
+
+
+def _load_stored(key: tuple[str, float, bool, str]) -> UnitSolution | None:
+    """The unit solution of ``key`` from $LAUNCHDIV_SOLUTION_DIR, or None (none there, or not
+    readable: then it is solved)."""
+    path = _stored_path(key)
+    if path is None or not path.is_file():
+        return None
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            arrays = {name: np.array(data[name], dtype=float) for name in _STORED}
+            meta = np.array(data["meta"], dtype=float)
+    except (OSError, KeyError, ValueError):
+        return None
+    return UnitSolution(mach=float(meta[0]), unknowns=int(meta[1]), symmetric=bool(meta[2]),
+                        assembly_seconds=0.0, solve_seconds=0.0, **arrays)
+
+
+def _store(key: tuple[str, float, bool, str], solution: UnitSolution) -> None:
+    """Write ``solution`` to $LAUNCHDIV_SOLUTION_DIR (if set): complete or not at all (a
+    temporary file renamed), so a reader never sees half of it."""
+    path = _stored_path(key)
+    if path is None:
+        return
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        partial = path.with_suffix(f".{os.getpid()}.partial")
+        with open(partial, "wb") as f:
+            np.savez(f, meta=np.array([solution.mach, solution.unknowns, solution.symmetric]),
+                     **{name: getattr(solution, name) for name in _STORED})
+        os.replace(partial, path)
+    except OSError:
+        pass  # a folder that cannot be written: the others solve for themselves
+
+
 def unit_solution(mesh: PanelMesh, mach: float, *, use_symmetry: bool = True,
                   base_model: str = BASE_STREAM_TUBE,
                   progress: Callable[[int, int], None] | None = None) -> UnitSolution:
@@ -549,6 +671,12 @@ def unit_solution(mesh: PanelMesh, mach: float, *, use_symmetry: bool = True,
     if cached is not None:
         _CACHE.move_to_end(key)
         return cached
+    stored = _load_stored(key)
+    if stored is not None:
+        _CACHE[key] = stored
+        while len(_CACHE) > _CACHE_SIZE:
+            _CACHE.popitem(last=False)
+        return stored
     system = factored_system(mesh, mach, use_symmetry=use_symmetry, base_model=base_model,
                              progress=progress)
     beta = system.beta
@@ -578,6 +706,7 @@ def unit_solution(mesh: PanelMesh, mach: float, *, use_symmetry: bool = True,
     _CACHE[key] = solution
     while len(_CACHE) > _CACHE_SIZE:
         _CACHE.popitem(last=False)
+    _store(key, solution)
     return solution
 
 
