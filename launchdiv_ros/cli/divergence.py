@@ -137,14 +137,7 @@ def run(args: argparse.Namespace) -> int:
                                 aero_coupling=args.aero_coupling)
     # The JSON is built (and a non-finite result refused) before the plot is written.
     text = json_text(divergence_document(report)) if args.json else None
-    if args.plot:
-        from launchdiv_ros.plots.response import plot_divergence
-
-        plot_divergence(report.sweep, args.plot, report.boundary)
-    if report.agreement is not None and report.agreement.warning:
-        print(f"launchdiv: warning: {report.agreement.warning}", file=sys.stderr)
-    if text is not None:
-        sys.stdout.write(text + "\n")
+    if _emit(args, report, text):
         return 0
     print_report(vehicle.name, report, args.method)
     if args.plot:
@@ -236,14 +229,7 @@ def _run_at_time(args: argparse.Namespace, vehicle: Vehicle, lambdas: list[float
         "propellant_fraction_source": state.fraction_rule, "lambda_sweep_rule": state.lambda_rule,
         "total_mass_kg": state.vehicle.structure.total_mass}
     text = json_text(document) if args.json else None
-    if args.plot:
-        from launchdiv_ros.plots.response import plot_divergence
-
-        plot_divergence(report.sweep, args.plot, report.boundary)
-    if report.agreement is not None and report.agreement.warning:
-        print(f"launchdiv: warning: {report.agreement.warning}", file=sys.stderr)
-    if text is not None:
-        sys.stdout.write(text + "\n")
+    if _emit(args, report, text):
         return 0
     print_state(state, args.method)
     if args.plot:
@@ -260,3 +246,18 @@ def print_state(state: StateDivergence, method: str) -> None:
           f"{state.vehicle.structure.total_mass:.4g} kg")
     print(f"  λ sweep: {state.lambda_rule}")
     print_report(state.vehicle.name, state.report, method)
+
+
+def _emit(args: argparse.Namespace, report: DivergenceReport, text: str | None) -> bool:
+    """Write the plot (``--plot``), the criterion-vs-boundary warning and, with ``--json``, the
+    document ``text``; True when the JSON was printed (nothing else is)."""
+    if args.plot:
+        from launchdiv_ros.plots.response import plot_divergence
+
+        plot_divergence(report.sweep, args.plot, report.boundary)
+    if report.agreement is not None and report.agreement.warning:
+        print(f"launchdiv: warning: {report.agreement.warning}", file=sys.stderr)
+    if text is None:
+        return False
+    sys.stdout.write(text + "\n")
+    return True

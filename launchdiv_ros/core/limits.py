@@ -388,3 +388,20 @@ LOGNORMAL_SIGMA = Bound(0.0, 3.0, low_open=True)
 # accepted when its mean lies this many σ above 0 (P(factor ≤ 0) = Φ(−6) ≈ 1e-9), otherwise it
 # needs a truncation low > 0 (or a lognormal).
 SCALE_NORMAL_MIN_SIGMAS = 6.0
+
+
+def checked_number(path: str, value: object, *, integer: bool = False) -> float:
+    """``value`` as a float: a finite int or float (a bool, a string or an integer too large
+    for a float is refused, naming ``path``)."""
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        kind = "an integer" if integer else "a number"
+        raise ConfigError(path, value, f"must be {kind}")
+    try:
+        number = float(value)
+    except OverflowError:
+        raise ConfigError(path, value, "is too large for a float (|x| < 1.8e308)") from None
+    if not math.isfinite(number):
+        raise ConfigError(path, value, "must be finite")
+    if integer and number != int(number):
+        raise ConfigError(path, value, "must be an integer")
+    return number

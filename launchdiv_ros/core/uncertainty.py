@@ -51,15 +51,8 @@ _MIN_KEPT_PROBABILITY = 1e-6
 
 
 def _number(path: str, value: object) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise ConfigError(path, value, "must be a number")
-    try:
-        number = float(value)
-    except OverflowError:
-        raise ConfigError(path, value, "is too large for a float (|x| < 1.8e308)") from None
-    if not math.isfinite(number):
-        raise ConfigError(path, value, "must be finite")
-    return number
+    # the vehicle file's one rule for a number (finite, not a bool, not too large for a float)
+    return limits.checked_number(path, value)
 
 
 def _truncated_standard(z: FloatArray, a: float, b: float) -> FloatArray:

@@ -33,26 +33,12 @@ if TYPE_CHECKING:
 
 FloatArray = NDArray[np.float64]
 
+# The vehicle file's rule for a number lives with the bounds; readers import it from here too.
+checked_number = limits.checked_number
+
 
 class ConfigWarning(UserWarning):
     """A configuration value that is legal but outside the method's comfortable range."""
-
-
-def checked_number(path: str, value: object, *, integer: bool = False) -> float:
-    """``value`` as a float: a finite int or float (a bool, a string or an integer too large
-    for a float is refused, naming ``path``)."""
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        kind = "an integer" if integer else "a number"
-        raise ConfigError(path, value, f"must be {kind}")
-    try:
-        number = float(value)
-    except OverflowError:
-        raise ConfigError(path, value, "is too large for a float (|x| < 1.8e308)") from None
-    if not math.isfinite(number):
-        raise ConfigError(path, value, "must be finite")
-    if integer and number != int(number):
-        raise ConfigError(path, value, "must be an integer")
-    return number
 
 
 def _positive(path: str, value: object) -> float:
