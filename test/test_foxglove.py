@@ -312,9 +312,11 @@ def test_launchdiv_run_streams_live_to_a_client(tmp_path: Path) -> None:
     """`launchdiv run --foxglove 0`: a client sees state samples while the sweep runs, and each
     is byte for byte a sample the recorder wrote (decoded, its values are the bag's)."""
     out = tmp_path / "run"
-    # the previous sample: ten stations and the λ values of its sweep
+    # the previous sample: ten stations and the λ values of its sweep; about 1.8 s of streaming
+    # a run, so the client, which connects once the bridge is up, has its samples while the
+    # sweep still runs however late it subscribes
     process, lines = _start_cli("run", str(LEGACY_SAMPLE), "--out", str(out), "--foxglove", "0",
-                                "--real-time-factor", "0.05", "--lambda", "30000", "45000",
+                                "--real-time-factor", "0.01", "--lambda", "30000", "45000",
                                 "--no-report")
     try:
         port = _port_from(lines)

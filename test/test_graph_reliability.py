@@ -140,9 +140,11 @@ def test_a_spoofing_peer_changes_no_verdict(tmp_path: Path) -> None:
         time.sleep(4.0)  # its latched loads are out before the graph's
         out = tmp_path / "bag"
         proc = subprocess.run(
+            # each run streams for about a second, so the forgeries the spoofer sends on seeing
+            # a run's info reach the nodes while the sweep runs, however fast it starts
             launchdiv_command("run", str(SAMPLE), "--out", str(out), "--json", "--lambda",
                               *[f"{v:g}" for v in LAMBDAS], "--resolution", "coarse",
-                              "--no-report"),
+                              "--real-time-factor", "0.02", "--no-report"),
             env=env, capture_output=True, text=True, timeout=180)
     finally:
         spoofer.send_signal(signal.SIGINT)
