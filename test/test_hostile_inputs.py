@@ -38,6 +38,20 @@ FILES = sorted(CORPUS.glob("*.yaml"))
 # CPU time of the thread that refuses is measured, not the wall clock, nor the process's (which
 # counts the threads earlier tests of this process leave running: executors, servers, clients).
 MAX_SECONDS = 1.0
+# A file that is large but well formed is read whole before its list is counted: the pure-Python
+# YAML parser takes about 8 µs of CPU a byte (the 62 kB list of 10,001 λ values: 0.5 s on an idle
+# machine, twice that when the cores are shared), so its refusal may take this much more a byte.
+SECONDS_PER_BYTE = 25e-6
+
+
+def budget(path: Path) -> float:
+    """CPU seconds the refusal of the file at ``path`` may take (a path that is no regular
+    file is refused before anything is read)."""
+    try:
+        size = path.stat().st_size if path.is_file() else 0
+    except OSError:  # a symlink loop, say
+        size = 0
+    return MAX_SECONDS + SECONDS_PER_BYTE * size
 
 
 def header(path: Path) -> dict[str, str]:
@@ -99,7 +113,9 @@ def test_validate_refuses_each_corpus_file_on_one_line(capsys: pytest.CaptureFix
     for fragment in expected(path):
         assert fragment in line, line
     assert len(line) < 600, line
-    assert spent < MAX_SECONDS, f"{spent:.2f} s"
+    assert spent < budget(path), f"{spent:.2f} s"
+    if path.name.startswith("alias"):  # an alias bomb is refused as it expands: in under 1 s
+        assert spent < MAX_SECONDS, f"{spent:.2f} s"
 
 
 LOADED = [p for p in FILES if not validate_only(p)]
@@ -212,7 +228,7 @@ def test_validate_refuses_files_built_in_code(capsys: pytest.CaptureFixture[str]
     line, spent = refuse(capsys, ["validate", str(path)])
     assert BUILT_RULES[name] in line, line
     assert name in line or "structure.stations.x" in line, line
-    assert spent < MAX_SECONDS, f"{spent:.2f} s"
+    assert spent < budget(path), f"{spent:.2f} s"
 
 
 @pytest.mark.parametrize("path", ["/dev/zero", "", "no\nsuch\nfile.yaml", "nul\0in.yaml",
