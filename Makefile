@@ -14,10 +14,11 @@ $(STAMP): setup.py setup.cfg package.xml
 	$(BIN)/python -m pip install -qq -e ".[test,export]"
 	touch $(STAMP)
 
-# The graph on the sample at its flight point, then its whole ascent: the minimum margin, where
-# it occurs and the paper's Table 1 there (the committed trajectory: no RocketPy needed).
+# The graph on the sample at its flight point, with its ascent played as telemetry to the live
+# flight margin (the report shows the envelope), then the whole ascent offline: the minimum
+# margin, where it occurs and the paper's Table 1 there (the committed trajectory: no RocketPy).
 run: setup
-	$(BIN)/launchdiv run
+	$(BIN)/launchdiv run --trajectory config/sample_trajectory.csv
 	$(BIN)/launchdiv envelope config/sample_vehicle.yaml --trajectory config/sample_trajectory.csv
 
 test: setup
