@@ -199,9 +199,11 @@ STATE_DEPTH = 10_000
 RUN_INFO_DEPTH = 100
 STATUS_DEPTH = 100
 PROGRESS_DEPTH = 1000
-# Auth records kept per publisher for a late subscriber: at 64 digests a record, 1,000 records
-# cover far more than the STATE history a late subscriber receives.
-AUTH_DEPTH = 1000
+# Auth records kept per publisher for a slow or late subscriber. A node that announces each
+# message on its own (the flight margin: two records a telemetry row, 2,000 a second at
+# --real-time-factor 50) needs the stream's depth: with 1,000 a recorder a second behind on a
+# loaded machine lost the records of a tenth of the statuses, which analyze then refused.
+AUTH_DEPTH = 10_000
 
 
 @dataclass(frozen=True)
