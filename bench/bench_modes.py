@@ -20,11 +20,11 @@ import ctypes
 import glob
 import sys
 import time
-from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 import scipy.linalg
+from _timing import best_of  # bench/ is this script's own folder on sys.path
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
@@ -33,15 +33,6 @@ from launchdiv_ros.core import fe_beam, tmm  # noqa: E402
 from launchdiv_ros.core.io import load_vehicle  # noqa: E402
 from launchdiv_ros.core.modal import compare_bases, modal_basis  # noqa: E402
 from launchdiv_ros.core.vehicle import Structure  # noqa: E402
-
-
-def best_of(func: Callable[[], object], repeats: int) -> float:
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        func()
-        times.append(time.perf_counter() - start)
-    return min(times)
 
 
 def _scipy_blas() -> ctypes.CDLL | None:

@@ -30,8 +30,9 @@ import copy
 import pickle
 import sys
 import time
-from collections.abc import Callable
 from pathlib import Path
+
+from _timing import best_of  # bench/ is this script's own folder on sys.path
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
@@ -54,13 +55,6 @@ GEOMETRY = {"parameters": [
 ]}
 
 
-def best_of(func: Callable[[], object], repeats: int) -> float:
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        func()
-        times.append(time.perf_counter() - start)
-    return min(times)
 
 
 def parts() -> float:
