@@ -5,6 +5,7 @@ Coarse meshes only. Tolerances are stated per check, from the measured values (q
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
 from pathlib import Path
@@ -21,6 +22,7 @@ from launchdiv_ros.core.aero.mesh import (
     mesh_vehicle,
 )
 from launchdiv_ros.core.aero.sections import integrate_slopes, structure_cuts
+from launchdiv_ros.core.aero.wing_mesh import thin_wing_mesh
 from launchdiv_ros.core.errors import InputError, UnsupportedError
 from launchdiv_ros.core.geometry import nose_radius, nose_volume
 from launchdiv_ros.core.io import load_vehicle
@@ -129,21 +131,23 @@ def sample_slopes(sample):
                                   sample.reference.area, sample.reference.diameter)
 
 
-def test_fins_against_barrowman_with_interference(sample, sample_slopes):
+def test_fins_against_barrowman_with_interference(sample):
     """The fin panels' load vs Barrowman's K·C_Nα (within 15 %) and its centre of pressure.
 
     Barrowman's K = 1 + r/(s + r) is the fin-in-presence-of-body factor; the lift the fins carry
     over onto the body (slender-body K_B(T)) is not in it, so the body panels are not compared.
     """
-    mesh, slopes = sample_slopes
-    flow = slopes.flow
+    # The default mesh: the test mesh's 8 × 4 fin panels lose a fifth of the fins' pressure
+    # lift at the leading edge (their circulation lift is within 7 %), docs/validation.md.
+    mesh = mesh_vehicle(sample.geometry, Resolution.preset("default"))
+    flow = solve_flow(mesh, 0.0, 0.0)
     f = sample.geometry.fins
     estimate = fin_set(f.count, f.root_chord, f.tip_chord, f.span, f.sweep_length,
                        f.root_leading_edge_x, sample.reference.diameter, RADIUS)
     fins = mesh.component >= 2
     force = -(flow.dcp_dalpha * mesh.areas) * mesh.normals[:, 2]
     cn_fins = float(force[fins].sum() / sample.reference.area)
-    assert cn_fins == pytest.approx(estimate.cn_alpha, rel=0.15)  # measured −6 % (−2.5 % fine)
+    assert cn_fins == pytest.approx(estimate.cn_alpha, rel=0.15)  # measured −6.4 %
     x_cp = float(np.sum(force[fins] * mesh.centroids[fins, 0]) / np.sum(force[fins]))
     assert x_cp == pytest.approx(estimate.x_cp, abs=0.1 * f.root_chord)  # measured 0.9 mm
 
@@ -341,29 +345,90 @@ def richardson(h: np.ndarray, values: np.ndarray) -> tuple[float, float]:
     return float(order), float(values[2] - scale * h[2] ** order)
 
 
+def _vortex_lattice_lift_slope(aspect_ratio: float, rows: int, strips: int) -> float:
+    """C_Lα (per rad) of a flat rectangular wing by an independent vortex lattice: ring vortices
+    with the bound leg at the quarter point of each panel, control points at its three-quarter
+    point and, across the span, cosine nodes with each strip's control point at its midpoint in
+    θ; the last row's rings trail to x = 10⁴ chords. Lift = ρU Σ Γ_strip Δy (Kutta–Joukowski)."""
+    semispan = 0.5 * aspect_ratio
+    theta = np.linspace(0.0, math.pi, strips + 1)
+    y = -semispan * np.cos(theta)
+    y_control = -semispan * np.cos(0.5 * (theta[1:] + theta[:-1]))
+    x = np.linspace(0.0, 1.0, rows + 1)
+    dx = np.diff(x)
+    lead = x[:-1] + 0.25 * dx
+    trail = np.r_[lead[1:], 1e4]
+    control = np.array([(x[i] + 0.75 * dx[i], y_control[j], 0.0)
+                        for j in range(strips) for i in range(rows)])
+    influence = np.zeros((control.shape[0], control.shape[0]))
+    for k, (j, i) in enumerate(itertools.product(range(strips), range(rows))):
+        ring = [np.array(c) for c in ((lead[i], y[j], 0.0), (lead[i], y[j + 1], 0.0),
+                                      (trail[i], y[j + 1], 0.0), (trail[i], y[j], 0.0))]
+        for a, b in zip(ring, ring[1:] + ring[:1], strict=True):
+            r1, r2 = control - a, control - b
+            cross = np.cross(r1, r2)
+            size = np.einsum("ij,ij->i", cross, cross)
+            along = (np.einsum("j,ij->i", b - a, r1) / np.linalg.norm(r1, axis=1)
+                     - np.einsum("j,ij->i", b - a, r2) / np.linalg.norm(r2, axis=1))
+            influence[:, k] += cross[:, 2] * along / (4.0 * math.pi * size)
+    gamma = np.linalg.solve(influence, -np.ones(control.shape[0])).reshape(strips, rows)
+    return float(2.0 * np.sum(gamma[:, -1] * np.diff(y)) / aspect_ratio)
+
+
+def _circulation_lift(mesh, flow) -> float:
+    """2 Σ |Γ| Δs over the wake strips (m² per rad on q): Kutta–Joukowski, no surface
+    gradient."""
+    upper, lower = np.asarray(mesh.wake_upper), np.asarray(mesh.wake_lower)
+    ends = mesh.vertices[np.asarray(mesh.wake_edges)]
+    width = np.linalg.norm(ends[:, 1] - ends[:, 0], axis=1)
+    jump = flow.unit.mu_normal[upper] - flow.unit.mu_normal[lower]
+    return float(2.0 * np.sum(np.abs(jump) * width))
+
+
+def test_a_thin_wing_converges_in_span_with_its_conditions_at_the_midpoint_in_theta():
+    """Rectangular wing, aspect ratio 4, 1 % thick, 12 chordwise rows, M 0. With each strip's
+    condition at its midpoint in θ (the mesh's collocation), 8 and 16 strips give the same lift
+    within 0.3 % (measured 3.5999 and 3.5964), and 16 strips lie within 1 % of an independent
+    vortex lattice on the same planform (measured −0.42 % of 3.6117; the 1 % thick section
+    adds a little lift). At the strips' centroids the lift moves by 3.9 % (3.8989 → 3.7528):
+    the first-order tip error the rule removes."""
+    lift = {}
+    for strips in (8, 16):
+        mesh = thin_wing_mesh("rectangular", 1.0, semispan=2.0, chordwise=12, spanwise=strips)
+        for rule, built in (("theta", mesh),
+                            ("centroid", dataclasses.replace(mesh, collocation=None))):
+            lift[rule, strips] = _circulation_lift(built, solve_flow(built, 0.0, 0.0)) / 4.0
+    assert abs(lift["theta", 16] / lift["theta", 8] - 1.0) < 3e-3
+    assert lift["centroid", 8] / lift["centroid", 16] - 1.0 > 0.02
+    lattice = _vortex_lattice_lift_slope(4.0, rows=12, strips=32)
+    assert abs(lift["theta", 16] / lattice - 1.0) < 0.01
+
+
 @pytest.mark.slow
-def test_the_finned_sample_converges_slowly_and_the_default_mesh_lies_above_the_limit(sample):
-    """Three meshes of the sample at M 0, every count ×√2 (fin span included): C_Nα falls
-    monotonically at an observed order well below the panels' 2 (measured 0.53: the thin fins,
-    6 mm thick, are not yet resolved by panels of 7 … 20 mm), and the default preset lies more
-    than 5 % above the Richardson limit (measured 13.888 against 12.58; the four-mesh study of
-    docs/validation.md puts it at 12.71, +9.3 %). If the mesh or the fins' solution changes
-    so that the default converges, the order or the gap fails here and the study must be redone."""
-    area, diameter = float(sample.reference.area), float(sample.reference.diameter)
+def test_the_finned_sample_mesh_converges_and_the_default_lies_within_2_percent():
+    """The current sample at its flight point, M 0.9: three meshes with every count ×√2 from
+    (68, 34, 17, 17), fin span included. C_Nα and x_cp fall monotonically, the observed order
+    of C_Nα lies between 1 and 2.5 (measured 1.37), and the default preset is within 2 % of
+    the Richardson limit in both (measured C_Nα 14.907 against 14.686, +1.5 %; x_cp 3.3367 m
+    against 3.3306 m, +0.18 %). docs/validation.md holds the whole study."""
+    vehicle = load_vehicle(Path(__file__).resolve().parents[1] / "config" / "sample_vehicle.yaml")
+    area, diameter = float(vehicle.reference.area), float(vehicle.reference.diameter)
 
-    def cn_alpha(resolution) -> float:
-        mesh = vehicle_mesh(sample.geometry, resolution,
-                            cuts=structure_cuts(sample.structure, sample.geometry.length))
-        return sectional_slopes(mesh, sample.structure.x, sample.geometry.length, 0.0, area,
-                                diameter).loads.total_cn_alpha
+    def slopes(resolution: Resolution) -> tuple[float, float]:
+        mesh = vehicle_mesh(vehicle.geometry, resolution,
+                            cuts=structure_cuts(vehicle.structure, vehicle.geometry.length))
+        loads = sectional_slopes(mesh, vehicle.structure.x, vehicle.geometry.length, 0.9, area,
+                                 diameter).loads
+        return loads.total_cn_alpha, loads.x_cp
 
-    chords = np.array([12, 17, 24])
-    family = [Resolution(axial=4 * c, circumferential=2 * c, chordwise=c, spanwise=c)
-              for c in chords]
-    values = np.array([cn_alpha(r) for r in family])
-    assert np.all(np.diff(values) < 0)
-    order, limit = richardson(1.0 / chords, values)
-    assert 0.3 < order < 1.0
-    default = cn_alpha(Resolution.preset("default"))
-    assert default / limit - 1.0 > 0.05
-    assert limit < values[-1]  # the fit extrapolates in the direction the meshes fall
+    chords = np.array([17, 24, 34])
+    family = np.array([slopes(Resolution(axial=4 * c, circumferential=2 * c, chordwise=c,
+                                         spanwise=c)) for c in chords])
+    default = slopes(Resolution.preset("default"))
+    for column in range(2):
+        values = family[:, column]
+        assert np.all(np.diff(values) < 0)
+        order, limit = richardson(1.0 / chords, values)
+        if column == 0:
+            assert 1.0 < order < 2.5
+        assert abs(default[column] / limit - 1.0) < 0.02

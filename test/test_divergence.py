@@ -173,7 +173,9 @@ def test_alpha_study_verdict_and_lambda_div_do_not_depend_on_alpha0(vehicle):
     assert study.normalised_spread < 1e-12
     assert study.lambda_div_spread < 1e-9 * study.sweeps[0].lambda_div
     ratios = np.array([[r.delta_phi / s.alpha0_rad for r in s.runs] for s in study.sweeps])
-    np.testing.assert_allclose(ratios, np.tile(ratios[0], (4, 1)), rtol=1e-11, atol=1e-15)
+    # Round-off relative to the largest ratio: an entry near zero cannot hold 1e-11 of itself.
+    np.testing.assert_allclose(ratios, np.tile(ratios[0], (4, 1)), rtol=1e-11,
+                               atol=1e-12 * float(np.max(np.abs(ratios))))
 
 
 def test_sweep_refuses_bad_lambda_lists(vehicle):
@@ -500,24 +502,26 @@ def test_sample_criterion_at_auto_within_tolerance_and_at_15_ms_not(sample):
     basis, station_loads = prepared.basis, prepared.loads
     boundary = stability_boundary(basis, station_loads, 1e6)
     lam_b = boundary.lambda_N
-    assert boundary.kind == "divergence" and lam_b == pytest.approx(55544, rel=1e-3)
+    # 54,505 N on the default mesh with the fins' conditions at their midpoints in θ (55,544 N
+    # with them at the centroids, the loads 5 % higher; docs/validation.md).
+    assert boundary.kind == "divergence" and lam_b == pytest.approx(54505, rel=1e-3)
     auto = timing.COMPARE_PERIODS * 2 * math.pi / basis.frequencies[2]
     values = np.linspace(30000.0, 65000.0, 15)
     at_auto = _criterion_lambda_div(basis, station_loads, values, auto)
     at_15 = _criterion_lambda_div(basis, station_loads, values, 0.015)
-    assert abs(at_auto / lam_b - 1.0) < AGREEMENT_TOLERANCE  # measured −1.8 %
+    assert abs(at_auto / lam_b - 1.0) < AGREEMENT_TOLERANCE  # measured −1.2 %
     assert at_15 / lam_b - 1.0 < -AGREEMENT_TOLERANCE  # measured −28 %: conservative here
 
 
 def test_sample_boundary_kind_with_and_without_aero_damping(sample):
-    """Both are divergence: at 55.5 kN without the plunge term, 63.6 kN with it (U∞ = 272 m/s),
+    """Both are divergence: at 54.5 kN without the plunge term, 62.5 kN with it (U∞ = 272 m/s),
     where a steady climb relieves every station's incidence (docs/method.md §5)."""
     vehicle, prepared = sample
     report = run_divergence(vehicle, prepared=prepared, with_alpha_study=False)
     damped = run_divergence(vehicle, prepared=prepared, with_alpha_study=False,
                             aero_damping=True)
     assert report.boundary.kind == "divergence" and damped.boundary.kind == "divergence"
-    assert report.boundary.lambda_N == pytest.approx(55544, rel=1e-3)
-    assert damped.boundary.lambda_N == pytest.approx(63619, rel=1e-3)
+    assert report.boundary.lambda_N == pytest.approx(54505, rel=1e-3)
+    assert damped.boundary.lambda_N == pytest.approx(62468, rel=1e-3)
     assert damped.flight_speed == pytest.approx(vehicle.flight.speed)
     assert report.verdict.source == damped.verdict.source == "stability_boundary"

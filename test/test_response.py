@@ -317,7 +317,9 @@ def test_response_is_linear_in_alpha0(vehicle):
     basis, station_loads = vehicle
     one = simulate_gust(basis, station_loads, 2.0e5, math.radians(1.0), 1e-3, 0.018)
     five = simulate_gust(basis, station_loads, 2.0e5, math.radians(5.0), 1e-3, 0.018)
-    np.testing.assert_allclose(five.deflection, 5.0 * one.deflection, rtol=1e-12, atol=1e-18)
+    # Round-off relative to the largest deflection: an entry near zero cannot hold 1e-12 of itself.
+    np.testing.assert_allclose(five.deflection, 5.0 * one.deflection, rtol=1e-12,
+                               atol=1e-13 * float(np.max(np.abs(five.deflection))))
 
 
 @pytest.mark.parametrize(

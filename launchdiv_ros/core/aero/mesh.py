@@ -140,6 +140,7 @@ class PanelMesh:
     wake_upper: IntArray
     wake_lower: IntArray
     nominal_volume: float | None = field(default=None)
+    collocation: FloatArray | None = field(default=None)
 
     def __post_init__(self) -> None:
         for name in ("vertices", "panels", "component", "mirror_index", "wake_edges",
@@ -147,6 +148,19 @@ class PanelMesh:
             array = np.array(getattr(self, name), dtype=float if name == "vertices" else np.int64)
             array.setflags(write=False)
             object.__setattr__(self, name, array)
+        if self.collocation is not None:
+            points = np.array(self.collocation, dtype=float)
+            if points.shape != (self.panel_count, 3):
+                raise MeshError(f"collocation: shape {points.shape}, must be "
+                                f"({self.panel_count}, 3)")
+            points.setflags(write=False)
+            object.__setattr__(self, "collocation", points)
+
+    @property
+    def control_points(self) -> FloatArray:
+        """Where each panel's boundary condition is imposed (P, 3), m: the centroid unless the
+        mesh sets ``collocation`` (a point on the panel)."""
+        return self.centroids if self.collocation is None else self.collocation
 
     @property
     def panel_count(self) -> int:
@@ -220,9 +234,11 @@ class PanelMesh:
         triangles = self.panels[:, 3] == self.panels[:, 2]
         # A reversed triangle (c, c, b, a) must again repeat its last vertex: (c, b, a, a).
         panels[triangles] = self.panels[triangles][:, [2, 1, 0, 0]]
+        collocation = (None if self.collocation is None
+                       else self.collocation * np.array([1.0, -1.0, 1.0]))
         return PanelMesh(vertices, panels, self.component, self.mirror_index,
                          self.wake_edges[:, ::-1], self.wake_upper, self.wake_lower,
-                         self.nominal_volume)
+                         self.nominal_volume, collocation)
 
     def stretched(self, x_factor: float) -> PanelMesh:
         """The same topology with x scaled by ``x_factor`` about the nose tip (x = 0).
@@ -234,8 +250,10 @@ class PanelMesh:
             raise InputError(f"x_factor = {x_factor!r}: must be a finite number > 0")
         vertices = self.vertices * np.array([x_factor, 1.0, 1.0])
         volume = None if self.nominal_volume is None else self.nominal_volume * x_factor
+        collocation = (None if self.collocation is None
+                       else self.collocation * np.array([x_factor, 1.0, 1.0]))
         return PanelMesh(vertices, self.panels, self.component, self.mirror_index,
-                         self.wake_edges, self.wake_upper, self.wake_lower, volume)
+                         self.wake_edges, self.wake_upper, self.wake_lower, volume, collocation)
 
 
 # --------------------------------------------------------------------------------------------
@@ -341,6 +359,7 @@ class _Builder:
         self._count = 0
         self._quads: list[IntArray] = []
         self._components: list[IntArray] = []
+        self._collocations: list[FloatArray] = []
         self._panel_count = 0
         self.wakes: list[tuple[int, int, int, int]] = []  # (a, b, upper, lower), raw ids
 
@@ -352,13 +371,18 @@ class _Builder:
         self._count += points.size // 3
         return ids
 
-    def add_quads(self, loops: IntArray, component: int) -> IntArray:
-        """Add panels (..., 4) of vertex ids; returns their raw panel ids (leading shape)."""
+    def add_quads(self, loops: IntArray, component: int,
+                  collocation: FloatArray | None = None) -> IntArray:
+        """Add panels (..., 4) of vertex ids; returns their raw panel ids (leading shape).
+        ``collocation`` (..., 3), m: where each panel's boundary condition goes (projected on
+        the panel's plane at build); None: its centroid."""
         loops = np.asarray(loops, dtype=np.int64)
         count = loops.size // 4
         ids = self._panel_count + np.arange(count).reshape(loops.shape[:-1])
         self._quads.append(loops.reshape(-1, 4))
         self._components.append(np.full(count, component, dtype=np.int64))
+        self._collocations.append(np.full((count, 3), np.nan) if collocation is None
+                                  else np.asarray(collocation, dtype=float).reshape(-1, 3))
         self._panel_count += count
         return ids
 
@@ -366,6 +390,7 @@ class _Builder:
         points = np.concatenate(self._points)
         quads = np.concatenate(self._quads)
         component = np.concatenate(self._components)
+        collocation = np.concatenate(self._collocations)
 
         # Weld coincident vertices: the collapsed rings at the tip, the fin roots on the body,
         # the closed leading and trailing edges.
@@ -392,7 +417,7 @@ class _Builder:
         alive = left >= 3
         new_id = np.full(len(loops), -1, dtype=np.int64)
         new_id[alive] = np.arange(int(np.count_nonzero(alive)))
-        panels, component = panels[alive], component[alive]
+        panels, component, collocation = panels[alive], component[alive], collocation[alive]
 
         wake = np.array(self.wakes, dtype=np.int64).reshape(-1, 4)
         wake_edges = vertex_of[wake[:, :2]]
@@ -400,11 +425,19 @@ class _Builder:
         if np.any(upper < 0) or np.any(lower < 0):
             raise MeshError("mesh: a wake edge lost its panel (degenerate trailing edge)")
 
-        centroids = PanelMesh(vertices, panels, component, np.zeros(len(panels)), wake_edges,
-                              upper, lower).centroids
+        raw = PanelMesh(vertices, panels, component, np.zeros(len(panels)), wake_edges,
+                        upper, lower)
+        centroids = raw.centroids
         mirror = _mirror_index(centroids, size)
+        unset = np.isnan(collocation[:, 0])
+        if np.all(unset):
+            points = None
+        else:
+            points = np.where(unset[:, None], centroids, collocation)
+            lift = np.einsum("ij,ij->i", points - centroids, raw.normals)
+            points = points - lift[:, None] * raw.normals
         mesh = PanelMesh(vertices, panels, component, mirror, wake_edges, upper, lower,
-                         nominal_volume)
+                         nominal_volume, points)
         check_mesh(mesh)
         return mesh
 
@@ -416,6 +449,27 @@ def _mirror_index(centroids: FloatArray, size: float) -> IntArray:
         raise MeshError("mesh: not symmetric about the pitch plane y = 0 (a panel has no mirror "
                         "image)")
     return index.astype(np.int64)
+
+
+def tip_collocation(grid: FloatArray, i: IntArray, j: IntArray, angle: FloatArray
+                    ) -> FloatArray:
+    """Collocation points (…, 3), m, of the quads (i, j)–(i+1, j+1) of a node ``grid``
+    (nξ, nη, 3) whose spanwise nodes lie at the angles ``angle`` (the parameter θ of cosine
+    nodes, the span position an affine function of cos θ): at mid-chord, and across the span
+    at the midpoint in θ, not at the midpoint between the nodes.
+
+    Why: the loading of a free tip goes as sin θ, and a strip's condition at its midpoint in
+    span misplaces each control point against the trailing vortices at the strip's edges by an
+    amount that falls only slowly toward the tip, so the lift converges at first order in the
+    strip count. At the midpoint in θ it converges as fast as the chordwise solution does (the
+    semicircle rule of lifting-line and lifting-surface theory).
+    """
+    angle = np.asarray(angle, dtype=float)
+    mid = 0.5 * (angle[j] + angle[j + 1])
+    t = (np.cos(angle[j]) - np.cos(mid)) / (np.cos(angle[j]) - np.cos(angle[j + 1]))
+    near = 0.5 * (grid[i, j] + grid[i + 1, j])
+    far = 0.5 * (grid[i, j + 1] + grid[i + 1, j + 1])
+    return near + t[..., None] * (far - near)
 
 
 def cosine_nodes(count: int) -> FloatArray:
@@ -703,17 +757,25 @@ def _mesh_revolution(x: FloatArray, r: FloatArray, base: str, circumferential: i
 def _add_fins(builder: _Builder, layout: _FinLayout) -> None:
     n_xi, n_eta = layout.xi.size, layout.eta.size
     i, j = np.meshgrid(np.arange(n_xi - 1), np.arange(n_eta - 1), indexing="ij")
+    # The span nodes' angle θ, η = (1 − cos θ)/2, root and tip alike. Treating the root as a
+    # reflection plane instead (θ-midpoints crowding the tip strips only) converges more slowly
+    # on the sample: its default mesh's fin circulation lies 3 % below the limit against 1.9 %.
+    span_angle = np.arccos(np.clip(1.0 - 2.0 * layout.eta, -1.0, 1.0))
     for fin in range(layout.fins.count):
         angle = float(layout.angles[fin])
-        upper = builder.add_points(_fin_points(layout, angle, +1.0, slice(None)))
-        lower = builder.add_points(_fin_points(layout, angle, -1.0, slice(None)))
+        upper_points = _fin_points(layout, angle, +1.0, slice(None))
+        lower_points = _fin_points(layout, angle, -1.0, slice(None))
+        upper = builder.add_points(upper_points)
+        lower = builder.add_points(lower_points)
         middle = builder.add_points(_fin_points(layout, angle, 0.0, slice(n_eta - 1, n_eta))
                                     )[:, 0]
         # + side: loop η then ξ (normal e_s × e_x = +e_t); − side: ξ then η (normal −e_t).
         up = builder.add_quads(np.stack([upper[i, j], upper[i, j + 1], upper[i + 1, j + 1],
-                                         upper[i + 1, j]], axis=-1), FIN + fin)
+                                         upper[i + 1, j]], axis=-1), FIN + fin,
+                               tip_collocation(upper_points, i, j, span_angle))
         low = builder.add_quads(np.stack([lower[i, j], lower[i + 1, j], lower[i + 1, j + 1],
-                                          lower[i, j + 1]], axis=-1), FIN + fin)
+                                          lower[i, j + 1]], axis=-1), FIN + fin,
+                                tip_collocation(lower_points, i, j, span_angle))
         # Tip cap, split on the mid-plane; normal e_s (outward along the span).
         c = np.arange(n_xi - 1)
         tip = n_eta - 1

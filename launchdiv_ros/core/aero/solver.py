@@ -95,7 +95,10 @@ def isentropic_slope(speed_squared: FloatArray, mach: float) -> FloatArray:
 
 def _mesh_key(mesh: PanelMesh) -> str:
     digest = hashlib.sha1()
-    for name in ("vertices", "panels", "mirror_index", "wake_edges", "wake_upper", "wake_lower"):
+    for name in ("vertices", "panels", "mirror_index", "wake_edges", "wake_upper", "wake_lower",
+                 "collocation"):
+        if getattr(mesh, name, None) is None:
+            continue
         array = np.ascontiguousarray(getattr(mesh, name))
         digest.update(name.encode())
         digest.update(str(array.dtype).encode() + str(array.shape).encode())
@@ -180,6 +183,13 @@ def _panel_diameters(corners: FloatArray) -> FloatArray:
     return np.sqrt(np.max(np.einsum("pabk,pabk->pab", diffs, diffs), axis=(1, 2)))
 
 
+def _control_points(mesh: PanelMesh) -> FloatArray:
+    """Where the Dirichlet condition is imposed: the mesh's collocation points if it sets any
+    (:class:`PanelMesh`), else the centroids (any mesh-like object with the PanelMesh arrays)."""
+    points = getattr(mesh, "collocation", None)
+    return np.asarray(mesh.centroids if points is None else points)
+
+
 def _symmetry_representatives(mesh: PanelMesh) -> IntArray | None:
     """Panels kept by the y → −y symmetry (one of each mirror pair), or None if unusable."""
     mirror = np.asarray(getattr(mesh, "mirror_index", np.empty(0)), dtype=np.int64)
@@ -191,6 +201,9 @@ def _symmetry_representatives(mesh: PanelMesh) -> IntArray | None:
     flipped = mesh.centroids[mirror] * np.array([1.0, -1.0, 1.0])
     scale = np.max(np.abs(mesh.vertices)) + 1e-300
     if np.max(np.abs(flipped - mesh.centroids)) > 1e-6 * scale:
+        return None
+    points = _control_points(mesh)
+    if np.max(np.abs(points[mirror] * np.array([1.0, -1.0, 1.0]) - points)) > 1e-6 * scale:
         return None
     return np.flatnonzero(np.arange(n) <= mirror)
 
@@ -302,7 +315,7 @@ def _assemble(mesh: PanelMesh, rows: IntArray, base_model: str,
     for start in range(0, rows.size, block):
         chunk = rows[start:start + block]
         m = chunk.size
-        points = centroids[chunk]
+        points = _control_points(mesh)[chunk]
         doublet, source = influence_block(points, corners, centroids, normals, areas, diameters)
         assert source is not None
         doublet[np.arange(m), chunk] = -0.5  # the control point is just inside its panel
@@ -356,7 +369,7 @@ def _assemble_compiled(mesh: PanelMesh, rows: IntArray, base_model: str,
     matrix = np.empty((rows.size, columns.size))
     sources = np.empty((rows.size, columns.size))
     tube_sources = np.empty((rows.size, wake.tube.size))
-    points = np.ascontiguousarray(centroids[rows])
+    points = np.ascontiguousarray(_control_points(mesh)[rows])
     owners = np.asarray(rows, dtype=np.int64)
     wake_corners = np.ascontiguousarray(wake.corners)
     upper = np.asarray(mesh.wake_upper, dtype=np.int64)

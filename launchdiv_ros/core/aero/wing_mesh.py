@@ -21,7 +21,7 @@ import math
 
 import numpy as np
 
-from launchdiv_ros.core.aero.mesh import PanelMesh, _Builder, cosine_nodes
+from launchdiv_ros.core.aero.mesh import PanelMesh, _Builder, cosine_nodes, tip_collocation
 from launchdiv_ros.core.errors import MeshError
 
 PLANFORMS = ("rectangular", "delta")
@@ -76,10 +76,15 @@ def thin_wing_mesh(planform: str, chord: float, *, semispan: float | None = None
     upper = builder.add_points(np.stack([xx, y, h], axis=-1))
     lower = builder.add_points(np.stack([xx, y, -h], axis=-1))
     k, j = np.meshgrid(np.arange(x.size - 1), np.arange(eta.size - 1), indexing="ij")
+    # Both tips are free: each strip's condition at its midpoint in θ, η = −cos θ.
+    angle = np.arccos(np.clip(-eta, -1.0, 1.0))
+    grids = (np.stack([xx, y, h], axis=-1), np.stack([xx, y, -h], axis=-1))
     up = builder.add_quads(np.stack([upper[k, j], upper[k + 1, j], upper[k + 1, j + 1],
-                                     upper[k, j + 1]], axis=-1), 0)
+                                     upper[k, j + 1]], axis=-1), 0,
+                           tip_collocation(grids[0], k, j, angle))
     low = builder.add_quads(np.stack([lower[k, j], lower[k, j + 1], lower[k + 1, j + 1],
-                                      lower[k + 1, j]], axis=-1), 0)
+                                      lower[k + 1, j]], axis=-1), 0,
+                            tip_collocation(grids[1], k, j, angle))
     te = x.size - 1
     for jj in range(eta.size - 1):
         builder.wakes.append((int(upper[te, jj]), int(upper[te, jj + 1]),
