@@ -1,20 +1,20 @@
 """Study: mesh convergence of a finned vehicle's C_Nα and x_cp (docs/validation.md).
 
 The presets, the family R (every count ×√2 per step, fin span included) with Richardson
-estimates through three meshes of unequal ratio, the fin counts alone on the default body, and
-the diagnosis of the slow order: the lifting fins' load by pressure integration beside their
-circulation (Kutta–Joukowski on the wake's Kutta jumps), the fin-span node spacing, and the
-same spanwise study on an isolated thin wing.
+estimates through three meshes of unequal ratio, where the family is monotone, and by parts
+(the body's share, the lifting fins' circulation and their pressure less their circulation,
+each extrapolated on its own); the fin counts alone on the default body; the fins' conditions at
+their centroids beside the mesh's θ-midpoints; and the same spanwise study on an isolated thin
+wing with both rules.
 
     .venv/bin/python bench/bench_convergence.py                      (the sample, M 0)
     .venv/bin/python bench/bench_convergence.py --vehicle legacy --mach 0.9 --no-r4
-    (about two minutes a vehicle and Mach number; R4 alone about a minute)
+    (about a minute a vehicle and Mach number on an idle machine, R4 most of it)
 """
 
 from __future__ import annotations
 
 import argparse
-import contextlib
 import dataclasses
 import sys
 import time
@@ -28,8 +28,6 @@ sys.path.insert(0, str(ROOT / "test"))
 
 from test_aero_loads import richardson  # noqa: E402
 
-import launchdiv_ros.core.aero.mesh as mesh_module  # noqa: E402
-import launchdiv_ros.core.aero.sections as sections  # noqa: E402
 from launchdiv_ros.core.aero.mesh import FIN, Resolution  # noqa: E402
 from launchdiv_ros.core.aero.sections import loads_mesh, sectional_slopes  # noqa: E402
 from launchdiv_ros.core.aero.solver import solve_flow  # noqa: E402
@@ -50,9 +48,14 @@ def circulation_lift(mesh, mu_normal: np.ndarray, mask: np.ndarray) -> float:
     return float(2.0 * np.sum(np.abs(mu_normal[upper] - mu_normal[lower])[shed] * width[shed]))
 
 
-def solve(vehicle, resolution: Resolution, mach: float, label: str = "") -> tuple[float, float]:
+def solve(vehicle, resolution: Resolution, mach: float, label: str = "",
+          centroids: bool = False) -> tuple[float, float, float, float]:
+    """C_Nα, x_cp (m), the lifting fins' pressure lift and circulation lift (on A_ref) of one
+    mesh; ``centroids`` imposes the fins' conditions at their centroids (for comparison)."""
     start = time.perf_counter()
     mesh = loads_mesh(vehicle, resolution)
+    if centroids:
+        mesh = dataclasses.replace(mesh, collocation=None)
     area = float(vehicle.reference.area)
     slopes = sectional_slopes(mesh, vehicle.structure.x, vehicle.geometry.length, mach, area,
                               float(vehicle.reference.diameter))
@@ -65,47 +68,43 @@ def solve(vehicle, resolution: Resolution, mach: float, label: str = "") -> tupl
     roll = np.radians(fins.roll_deg + 360.0 * np.maximum(fin_index, 0) / fins.count)
     lifting = (fin_index >= 0) & (np.abs(np.sin(roll)) > 0.5)
     force = -(flow.dcp_dalpha * mesh.areas) * mesh.normals[:, 2]
+    pressure = float(force[lifting].sum() / area)
+    circulation = circulation_lift(mesh, flow.unit.mu_normal, lifting) / area
     r = resolution
     print(f"{label}({r.axial}, {r.circumferential}, {r.chordwise}, {r.spanwise}) "
           f"{mesh.panel_count:6d} panels  C_Nα {loads.total_cn_alpha:.4f}  "
-          f"x_cp {loads.x_cp:.4f} m  lifting fins: pressure {force[lifting].sum() / area:.4f}, "
-          f"circulation {circulation_lift(mesh, flow.unit.mu_normal, lifting) / area:.4f}  "
-          f"{seconds:.1f} s", flush=True)
-    return loads.total_cn_alpha, loads.x_cp
-
-
-@contextlib.contextmanager
-def fin_span_nodes(kind: str):
-    """Study only: the fins' spanwise node fractions replaced by ``kind`` (cosine = the mesh's
-    own, uniform, or tip: a half-cosine clustered at the tip only)."""
-    original = mesh_module._fin_layout
-
-    def layout(*args, **kwargs):
-        built = original(*args, **kwargs)
-        n = built.eta.size - 1
-        j = np.arange(n + 1) / n
-        eta = {"cosine": built.eta, "uniform": j, "tip": np.sin(0.5 * np.pi * j)}[kind]
-        return dataclasses.replace(built, eta=eta)
-
-    # The loads' meshes are cached by resolution: forget them on the way in and out.
-    sections._MESH_CACHE.clear()
-    mesh_module._fin_layout = layout
-    try:
-        yield
-    finally:
-        mesh_module._fin_layout = original
-        sections._MESH_CACHE.clear()
+          f"x_cp {loads.x_cp:.4f} m  lifting fins: pressure {pressure:.4f}, "
+          f"circulation {circulation:.4f}  {seconds:.1f} s", flush=True)
+    return loads.total_cn_alpha, loads.x_cp, pressure, circulation
 
 
 def isolated_wing() -> None:
-    """Rectangular wing, aspect ratio 4, 1 % thick, 24 uniform chordwise rows, M 0."""
+    """Rectangular wing, aspect ratio 4, 1 % thick, 12 uniform chordwise rows, M 0: the
+    circulation lift with the conditions at the θ-midpoints (the mesh's) and at the centroids."""
     for span in (8, 16, 32, 64):
-        mesh = thin_wing_mesh("rectangular", 1.0, semispan=2.0, chordwise=24, spanwise=span)
-        flow = solve_flow(mesh, 0.0, 0.0)
+        mesh = thin_wing_mesh("rectangular", 1.0, semispan=2.0, chordwise=12, spanwise=span)
         everything = np.ones(mesh.panel_count, dtype=bool)
-        print(f"isolated wing, span {span:2d}: {mesh.panel_count:5d} panels  C_Lα pressure "
-              f"{flow.normal_force_slope_on_q / 4.0:.4f}, circulation "
-              f"{circulation_lift(mesh, flow.unit.mu_normal, everything) / 4.0:.4f}", flush=True)
+        lifts = []
+        for built in (mesh, dataclasses.replace(mesh, collocation=None)):
+            flow = solve_flow(built, 0.0, 0.0)
+            lifts.append(circulation_lift(built, flow.unit.mu_normal, everything) / 4.0)
+        print(f"isolated wing, span {span:2d}: {mesh.panel_count:5d} panels  C_Lα circulation "
+              f"θ-midpoints {lifts[0]:.4f}, centroids {lifts[1]:.4f}", flush=True)
+
+
+def fit(label: str, chords: np.ndarray, values: np.ndarray) -> float | None:
+    """Print and return the Richardson limit through three meshes, or None if not monotone."""
+    steps = np.diff(values)
+    if not (np.all(steps > 0) or np.all(steps < 0)) or abs(steps[0]) <= abs(steps[1]):
+        print(f"{label}: not monotone and contracting ({', '.join(f'{v:.4f}' for v in values)})")
+        return None
+    try:
+        order, limit = richardson(1.0 / chords, values)
+    except ValueError:  # an observed order above 6: converged to the finest mesh's digits
+        print(f"{label}: converged, {values[-1]:.4f} (order > 6)")
+        return None
+    print(f"{label}: {limit:.4f} (p = {order:.2f})")
+    return limit
 
 
 def main() -> int:
@@ -121,17 +120,26 @@ def main() -> int:
     chords = np.array([12, 17, 24] if args.no_r4 else [12, 17, 24, 34])
     family = np.array([solve(vehicle, Resolution(4 * c, 2 * c, c, c), args.mach, f"R{k + 1}: ")
                        for k, c in enumerate(chords)])
+    body = family[:, 0] - family[:, 2]
+    gap = family[:, 2] - family[:, 3]
     for first in range(chords.size - 2):
         picked = slice(first, first + 3)
-        for column, name in ((0, "C_Nα"), (1, "x_cp")):
-            order, limit = richardson(1.0 / chords[picked], family[picked, column])
-            print(f"Richardson R{first + 1}–R{first + 3} {name}: {limit:.4f} (p = {order:.2f})")
-    for chord, span in ((12, 16), (12, 32), (12, 64), (16, 32), (24, 32), (24, 8), (36, 16)):
+        tag = f"R{first + 1}–R{first + 3}"
+        fit(f"Richardson {tag} C_Nα", chords[picked], family[picked, 0])
+        fit(f"Richardson {tag} x_cp", chords[picked], family[picked, 1])
+        parts = [fit(f"  {tag} body share", chords[picked], body[picked]),
+                 fit(f"  {tag} fins' circulation", chords[picked], family[picked, 3]),
+                 fit(f"  {tag} fins' pressure − circulation", chords[picked], gap[picked])]
+        # A part already converged (no contracting fit) enters at its finest value.
+        finest = (body[picked][-1], family[picked, 3][-1], gap[picked][-1])
+        total = sum(f if f is not None else v for f, v in zip(parts, finest, strict=True))
+        print(f"by parts {tag} C_Nα: {total:.4f}")
+    for chord, span in ((12, 16), (12, 32), (17, 12), (24, 12), (34, 12), (48, 12)):
         solve(vehicle, Resolution(48, 24, chord, span), args.mach, "fins: ")
-    for kind in ("uniform", "tip"):
-        with fin_span_nodes(kind):
-            for span in (8, 16, 32):
-                solve(vehicle, Resolution(48, 24, 12, span), args.mach, f"span {kind}: ")
+    for axial, circumferential in ((96, 24), (48, 48)):
+        solve(vehicle, Resolution(axial, circumferential, 12, 8), args.mach, "body: ")
+    for span in (8, 16, 32):
+        solve(vehicle, Resolution(48, 24, 12, span), args.mach, "centroids: ", centroids=True)
     isolated_wing()
     return 0
 
