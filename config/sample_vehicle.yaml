@@ -83,8 +83,8 @@ analysis:
   end_time: auto
   compare_time: auto
   modes: 9
-  # brackets the criterion's lambda_div at this file's point (114.0 kN; the exact boundary, the
-  # verdict's, is a divergence at 120.5 kN)
+  # brackets the criterion's lambda_div at this file's point (113.3 kN; the exact boundary, the
+  # verdict's, is a divergence at 119.0 kN)
   lambda_sweep: {start: 100000.0, stop: 130000.0, step: 5000.0}   # N
   alpha_study_deg: [1.0, 2.0, 5.0]
 

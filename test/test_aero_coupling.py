@@ -215,9 +215,9 @@ def test_uniform_beam_boundary_against_slender_body_theory_with_its_curvature_te
 
 
 def test_sample_boundaries_with_the_panel_coupling_and_the_damping(sample):
-    """On the sample (coarse mesh) the panel coupling raises the divergence boundary by 4.4 %
+    """On the sample (coarse mesh) the panel coupling raises the divergence boundary by 5.0 %
     (the curvature of the modes over the cylinder); with the aerodynamic damping it is still a
-    divergence, 9.7 % higher again (measured 117355 → 122481 N; 134376 N)."""
+    divergence, 10.3 % higher again (measured 112641 → 118320 N; 130519 N)."""
     vehicle, prepared = sample
     strip = run_divergence(vehicle, prepared=prepared, with_alpha_study=False,
                            aero_coupling="strip")
@@ -226,7 +226,7 @@ def test_sample_boundaries_with_the_panel_coupling_and_the_damping(sample):
     damped = run_divergence(vehicle, prepared=prepared, with_alpha_study=False,
                             aero_coupling="panel", aero_damping=True)
     assert strip.boundary.kind == panel.boundary.kind == damped.boundary.kind == "divergence"
-    assert panel.boundary.lambda_N / strip.boundary.lambda_N - 1.0 == pytest.approx(0.044,
+    assert panel.boundary.lambda_N / strip.boundary.lambda_N - 1.0 == pytest.approx(0.050,
                                                                                    abs=0.01)
     assert damped.boundary.lambda_N > panel.boundary.lambda_N
     assert (strip.aero_coupling, panel.aero_coupling) == ("strip", "panel")

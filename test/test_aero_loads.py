@@ -228,7 +228,7 @@ def test_compressibility_goethert_rule_for_the_normal_force():
     f6 = fin_set(4, 0.24, 0.12, 0.16, 0.12, 3.42, 2 * RADIUS, RADIUS, mach=mach)
     predicted = (2.0 + f6.cn_alpha) / (2.0 + f0.cn_alpha)  # 1.045
     assert ratio > 1.0
-    assert ratio == pytest.approx(predicted, abs=0.03)  # measured 1.060
+    assert ratio == pytest.approx(predicted, abs=0.03)  # measured 1.049
     assert ratio < 1.0 + 0.5 * (1.0 / beta - 1.0)  # Cp/β would give 1.25
 
 

@@ -30,7 +30,7 @@ pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 ROOT = Path(__file__).resolve().parent.parent
 SAMPLE = ROOT / "test" / "data" / "legacy_sample_vehicle.yaml"
-LAMBDAS = [36000.0, 38000.0, 40000.0]  # brackets λ_div (coarse: 37.5 kN averaged, 39.5 held)
+LAMBDAS = [33000.0, 35500.0, 38000.0]  # brackets λ_div (coarse: 34.7 kN averaged, 36.9 held)
 
 
 class StatusWatch:

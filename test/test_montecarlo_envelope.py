@@ -154,7 +154,7 @@ def test_a_few_flight_times_find_the_dense_envelope_s_minimum(plan: StudyPlan,
 
     few = minimum(times=envelope.times, refine=envelope.refine)
     dense = minimum(points=50, refine=8)
-    # Measured 0 on the coarse mesh (4e-6 on the default one; the margin a fraction, about
+    # Measured 0 on the coarse mesh (1.5e-5 on the default one; the margin a fraction, about
     # 9.39): 1e-4 is 0.01 percentage points, a thousandth of the study's standard deviation of
     # the margin; with 6 refinement evaluations it is 1.5e-4 here and 1.6e-3 at the default mesh.
     assert abs(few - dense) < 1e-4

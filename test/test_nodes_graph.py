@@ -28,7 +28,7 @@ pytestmark = pytest.mark.ros
 
 ROOT = Path(__file__).resolve().parents[1]
 SAMPLE = ROOT / "test" / "data" / "legacy_sample_vehicle.yaml"
-LAMBDAS = ("36000", "38000", "40000")  # brackets λ_div (coarse mesh: 37.5 kN averaged, 39.5 held)
+LAMBDAS = ("33000", "35500", "38000")  # brackets λ_div (coarse mesh: 34.7 kN averaged, 36.9 held)
 COMMON = ["--resolution", "coarse", "--no-report"]
 
 
@@ -93,7 +93,7 @@ def test_run_verdicts_equal_launchdiv_divergence(tmp_path, offline, mode, lambda
 
 
 # With the panel coupling the coarse-mesh λ_div lies lower (35.5 kN averaged): these bracket it.
-PANEL_LAMBDAS = ("34000", "36000", "38000")
+PANEL_LAMBDAS = ("32000", "34000", "36000")  # brackets 33.3 kN (coarse, panel coupling)
 
 
 def test_run_with_the_panel_coupling_equals_launchdiv_divergence(tmp_path) -> None:
