@@ -169,7 +169,66 @@ def main() -> int:
     print(f"memory model 2·P² B + {b / 1e6:.0f} MB: 8 GB holds about {max_panels} panels "
           f"({max_panels // 2} unknowns); its LU alone would take ≈ {projected:.0f} s here "
           f"(n³ from LU(2000) = {lu_small:.3f} s)")
+    if not args.quick:
+        status |= large_meshes()
     return status
+
+
+CURRENT_SAMPLE = Path(__file__).resolve().parent.parent / "config" / "sample_vehicle.yaml"
+CONVERGED_TARGET_S = 10.0
+CONVERGED_TOLERANCE = 0.01  # of the Richardson limit of C_Nα
+LARGE_PANELS, LARGE_TARGET_S = 40_000, 60.0
+
+
+def large_meshes() -> int:
+    """The current sample at its flight point: the family R2–R4 (every count ×√2) timed cold,
+    its Richardson limit of C_Nα, the cheapest mesh within 1 % of it against the 10 s target,
+    and the 40,000-panel target by the time and memory models fitted to the family."""
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "test"))
+    from test_aero_loads import richardson
+
+    vehicle = load_vehicle(str(CURRENT_SAMPLE))
+    mach = float(vehicle.flight.mach)
+
+    def cold(resolution: Resolution) -> tuple[int, float, float]:
+        mesh = sections.loads_mesh(vehicle, resolution)
+        clear_cache()
+        start = time.perf_counter()
+        loads = sections.sectional_slopes(mesh, vehicle.structure.x, vehicle.geometry.length,
+                                          mach, float(vehicle.reference.area),
+                                          float(vehicle.reference.diameter)).loads
+        return mesh.panel_count, time.perf_counter() - start, float(loads.total_cn_alpha)
+
+    print(f"large meshes: {vehicle.name}, M = {mach:g}, one cold solve each "
+          "(the in-process cache cleared first)")
+    chords = np.array([17, 24, 34])
+    family = []
+    for c in chords:
+        panels, seconds, cn = cold(Resolution(4 * c, 2 * c, c, c))
+        family.append((panels, seconds, cn))
+        print(f"  R ({4 * c}, {2 * c}, {c}, {c}): {panels} panels, {seconds:.1f} s, "
+              f"C_Nα {cn:.4f}")
+    order, limit = richardson(1.0 / chords, np.array([f[2] for f in family]))
+    candidate = Resolution(48, 24, 17, 12)
+    panels, seconds, cn = cold(candidate)
+    error = cn / limit - 1.0
+    met = abs(error) <= CONVERGED_TOLERANCE and seconds < CONVERGED_TARGET_S
+    print(f"  Richardson limit {limit:.4f} (p = {order:.2f}); (48, 24, 17, 12): {panels} panels "
+          f"in {seconds:.2f} s, C_Nα {cn:.4f} ({100 * error:+.2f} %): target within "
+          f"{100 * CONVERGED_TOLERANCE:g} % in < {CONVERGED_TARGET_S:g} s "
+          f"{'met' if met else 'MISSED'} ({seconds / CONVERGED_TARGET_S:.2f} × the budget)")
+    # Time ≈ a P² (assembly) + b P³ (dense LU) through the two largest of the family.
+    (p1, t1, _), (p2, t2, _) = family[-2], family[-1]
+    b = max((t2 / p2**2 - t1 / p1**2) / (p2 - p1), 0.0)
+    a = max(t2 / p2**2 - b * p2, 0.0)
+    predicted = a * LARGE_PANELS**2 + b * LARGE_PANELS**3
+    memory = 3 * 8.0 * (LARGE_PANELS / 2) ** 2  # doublet, source and LU half matrices
+    large_met = predicted < LARGE_TARGET_S and memory < MEMORY_BUDGET
+    print(f"  {LARGE_PANELS} panels by the dense path: ≈ {predicted:.0f} s "
+          f"(a P² + b P³ through the two largest) and {memory / 1e9:.1f} GB "
+          f"(three half matrices of {LARGE_PANELS // 2} unknowns): target < {LARGE_TARGET_S:g} s "
+          f"and < {MEMORY_BUDGET / 1e9:g} GB {'met' if large_met else 'MISSED'}")
+    return 0 if met and large_met else 1
 
 
 if __name__ == "__main__":

@@ -40,6 +40,7 @@ from launchdiv_ros.core.aero.influence import (
     influence_block,
     source_exact,
 )
+from launchdiv_ros.core.aero.iterative import BlockJacobi, gmres
 from launchdiv_ros.core.errors import InputError, MeshError, UnsupportedError
 
 if TYPE_CHECKING:
@@ -69,6 +70,13 @@ BASE_COMPONENT = 1
 BASE_STREAM_TUBE = "stream_tube"
 BASE_DOUBLET_ONLY = "doublet_only"
 BASE_MODELS = (BASE_STREAM_TUBE, BASE_DOUBLET_ONLY)
+#: ``PanelMesh.component`` codes from this one on are fins.
+FIN_COMPONENT = 2
+LINEAR_SOLVERS = ("auto", "lu", "gmres")
+#: Unknowns (of the half system) from which ``auto`` solves by GMRES: measured on the sample,
+#: LU and GMRES cost about the same near 6,000 unknowns, and from there LU grows as N³ while
+#: GMRES grows as N² (the iterations stay at 26–28).
+ITERATIVE_UNKNOWNS = 8000
 
 
 def pressure_coefficient_isentropic(speed_squared: FloatArray, mach: float) -> FloatArray:
@@ -526,7 +534,7 @@ class FactoredSystem:
     base_model: str
     rows: IntArray
     images: IntArray | None
-    factors: tuple[FloatArray, NDArray[np.int32]]
+    factors: tuple[FloatArray, NDArray[np.int32]] | None
     source: FloatArray
     tube_source: FloatArray
     tube_normals: FloatArray
@@ -534,6 +542,14 @@ class FactoredSystem:
     neighbours: Neighbours
     assembly_seconds: float
     factor_seconds: float
+    #: The iterative path (:mod:`.iterative`): the system matrix and its preconditioner, with
+    #: ``factors`` None; None on the LU path.
+    iterative: tuple[FloatArray, BlockJacobi] | None = None
+
+    @property
+    def linear_solver(self) -> str:
+        """``lu`` or ``gmres``: how :meth:`solve_sources` solves."""
+        return "lu" if self.iterative is None else "gmres"
 
     def solve_sources(self, sigma: FloatArray, tube_sigma: FloatArray) -> FloatArray:
         """μ (P, L), m per unit U, of the stretched problem driven by panel sources ``sigma``
@@ -545,7 +561,12 @@ class FactoredSystem:
             tube = np.asarray(tube_sigma, dtype=float).reshape(self.tube_normals.shape[0], -1)
             rhs -= self.tube_source @ tube
         rhs[self.pinned] = 0.0
-        reduced = scipy.linalg.lu_solve(self.factors, rhs, check_finite=False)
+        if self.iterative is not None:
+            matrix, preconditioner = self.iterative
+            reduced = gmres(matrix, rhs, preconditioner).solution
+        else:
+            assert self.factors is not None
+            reduced = scipy.linalg.lu_solve(self.factors, rhs, check_finite=False)
         if self.images is None:
             return reduced
         mu = np.empty((self.solved_mesh.panel_count, reduced.shape[1]))
@@ -564,16 +585,29 @@ class FactoredSystem:
         return out
 
 
+def _key(mesh: PanelMesh, mach: float, use_symmetry: bool, base_model: str,
+         linear_solver: str) -> tuple[str, float, bool, str]:
+    if linear_solver not in LINEAR_SOLVERS:
+        raise InputError(f"linear_solver = {linear_solver!r}: must be one of "
+                         f"{', '.join(LINEAR_SOLVERS)}")
+    # The automatic choice depends on the mesh alone, so it shares the key of its result.
+    method = base_model if linear_solver == "auto" else f"{base_model}/{linear_solver}"
+    return (_mesh_key(mesh), round(mach, 12), bool(use_symmetry), method)
+
+
 def factored_system(mesh: PanelMesh, mach: float, *, use_symmetry: bool = True,
                     base_model: str = BASE_STREAM_TUBE,
-                    progress: Callable[[int, int], None] | None = None) -> FactoredSystem:
+                    progress: Callable[[int, int], None] | None = None,
+                    linear_solver: str = "auto") -> FactoredSystem:
     """The factorised system of ``mesh`` at Mach ``mach`` (0 ≤ M < 1): assembled and LU
     factorised once, kept for the last _SYSTEM_CACHE_SIZE meshes (see :class:`FactoredSystem`).
-    ``progress(done, total)``: influence-matrix rows assembled (not called on a cache hit)."""
+    ``progress(done, total)``: influence-matrix rows assembled (not called on a cache hit).
+    ``linear_solver``: ``lu``, ``gmres`` (block-Jacobi preconditioned, :mod:`.iterative`) or
+    ``auto``: GMRES from ITERATIVE_UNKNOWNS unknowns on."""
     mach = _validate_mach(mach)
     if base_model not in BASE_MODELS:
         raise InputError(f"base_model = {base_model!r}: must be one of {', '.join(BASE_MODELS)}")
-    key = (_mesh_key(mesh), round(mach, 12), bool(use_symmetry), base_model)
+    key = _key(mesh, mach, use_symmetry, base_model, linear_solver)
     found = _SYSTEMS.get(key)
     if found is not None:
         _SYSTEMS.move_to_end(key)
@@ -598,19 +632,29 @@ def factored_system(mesh: PanelMesh, mach: float, *, use_symmetry: bool = True,
         matrix[pinned, :] = 0.0
         matrix[pinned, pinned] = 1.0
     t1 = time.perf_counter()
-    try:
-        factors = scipy.linalg.lu_factor(matrix, overwrite_a=True, check_finite=False)
-    except (np.linalg.LinAlgError, ValueError) as err:
-        raise MeshError(f"influence matrix of {n} panels: singular ({err})") from err
-    if not np.all(np.isfinite(factors[0].diagonal())) or np.any(factors[0].diagonal() == 0.0):
-        raise MeshError(f"influence matrix of {n} panels: singular (a zero pivot)")
+    iterative = None
+    factors = None
+    if linear_solver == "gmres" or (linear_solver == "auto" and rows.size >= ITERATIVE_UNKNOWNS):
+        component = np.asarray(solved_mesh.component)[rows]
+        groups = np.where(component >= FIN_COMPONENT, component, -1)
+        preconditioner = BlockJacobi.of(matrix, _control_points(solved_mesh)[rows],
+                                        groups=groups)
+        iterative = (matrix, preconditioner)
+    else:
+        try:
+            factors = scipy.linalg.lu_factor(matrix, overwrite_a=True, check_finite=False)
+        except (np.linalg.LinAlgError, ValueError) as err:
+            raise MeshError(f"influence matrix of {n} panels: singular ({err})") from err
+        if (not np.all(np.isfinite(factors[0].diagonal()))
+                or np.any(factors[0].diagonal() == 0.0)):
+            raise MeshError(f"influence matrix of {n} panels: singular (a zero pivot)")
     t2 = time.perf_counter()
     system = FactoredSystem(
         mesh=mesh, solved_mesh=solved_mesh, mach=mach, beta=beta, base_model=base_model,
         rows=rows, images=images, factors=factors, source=assembly.source,
         tube_source=assembly.tube_source, tube_normals=assembly.tube_normals, pinned=pinned,
         neighbours=edge_neighbours(solved_mesh), assembly_seconds=t1 - t0,
-        factor_seconds=t2 - t1)
+        factor_seconds=t2 - t1, iterative=iterative)
     _SYSTEMS[key] = system
     while len(_SYSTEMS) > _SYSTEM_CACHE_SIZE:
         _SYSTEMS.popitem(last=False)
@@ -669,17 +713,19 @@ def _store(key: tuple[str, float, bool, str], solution: UnitSolution) -> None:
 
 def unit_solution(mesh: PanelMesh, mach: float, *, use_symmetry: bool = True,
                   base_model: str = BASE_STREAM_TUBE,
-                  progress: Callable[[int, int], None] | None = None) -> UnitSolution:
+                  progress: Callable[[int, int], None] | None = None,
+                  linear_solver: str = "auto") -> UnitSolution:
     """Solve (or fetch from the cache) the axial and normal unit problems of ``mesh`` at M.
 
     ``use_symmetry`` solves the half system (one panel of each y → −y mirror pair) when the
     mesh's ``mirror_index`` is a valid image map; ``base_model`` is one of BASE_MODELS.
     ``progress(done, total)``: influence-matrix rows assembled (not called on a cache hit).
+    ``linear_solver``: as in :func:`factored_system`.
     """
     mach = _validate_mach(mach)
     if base_model not in BASE_MODELS:
         raise InputError(f"base_model = {base_model!r}: must be one of {', '.join(BASE_MODELS)}")
-    key = (_mesh_key(mesh), round(mach, 12), bool(use_symmetry), base_model)
+    key = _key(mesh, mach, use_symmetry, base_model, linear_solver)
     cached = _CACHE.get(key)
     if cached is not None:
         _CACHE.move_to_end(key)
@@ -691,7 +737,7 @@ def unit_solution(mesh: PanelMesh, mach: float, *, use_symmetry: bool = True,
             _CACHE.popitem(last=False)
         return stored
     system = factored_system(mesh, mach, use_symmetry=use_symmetry, base_model=base_model,
-                             progress=progress)
+                             progress=progress, linear_solver=linear_solver)
     beta = system.beta
     solved_mesh = system.solved_mesh
     t0 = time.perf_counter()
