@@ -16,6 +16,7 @@ the α sweep, the memory model.
 from __future__ import annotations
 
 import argparse
+import resource
 import subprocess
 import sys
 import time
@@ -177,13 +178,27 @@ def main() -> int:
 CURRENT_SAMPLE = Path(__file__).resolve().parent.parent / "config" / "sample_vehicle.yaml"
 CONVERGED_TARGET_S = 10.0
 CONVERGED_TOLERANCE = 0.01  # of the Richardson limit of C_Nα
-LARGE_PANELS, LARGE_TARGET_S = 40_000, 60.0
+LARGE_CHORDWISE, LARGE_TARGET_S = 46, 60.0  # the family's (184, 92, 46, 46): 40,204 panels
+LARGE_RUN = """
+import time
+from launchdiv_ros.core.aero import sections, solver
+from launchdiv_ros.core.aero.mesh import Resolution
+from launchdiv_ros.core.io import load_vehicle
+vehicle = load_vehicle({sample!r})
+mesh = sections.loads_mesh(vehicle, Resolution(4 * {c}, 2 * {c}, {c}, {c}))
+loads = sections.sectional_slopes(mesh, vehicle.structure.x, vehicle.geometry.length, {mach},
+                                  float(vehicle.reference.area),
+                                  float(vehicle.reference.diameter)).loads
+system = next(reversed(solver._SYSTEMS.values()))
+print(mesh.panel_count, system.linear_solver, system.assembly_seconds, system.factor_seconds,
+      loads.total_cn_alpha)
+"""
 
 
 def large_meshes() -> int:
     """The current sample at its flight point: the family R2–R4 (every count ×√2) timed cold,
     its Richardson limit of C_Nα, the cheapest mesh within 1 % of it against the 10 s target,
-    and the 40,000-panel target by the time and memory models fitted to the family."""
+    and 40,000 panels solved in a fresh process against the 60 s and 8 GB targets."""
     sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "test"))
     from test_aero_loads import richardson
 
@@ -217,17 +232,28 @@ def large_meshes() -> int:
           f"in {seconds:.2f} s, C_Nα {cn:.4f} ({100 * error:+.2f} %): target within "
           f"{100 * CONVERGED_TOLERANCE:g} % in < {CONVERGED_TARGET_S:g} s "
           f"{'met' if met else 'MISSED'} ({seconds / CONVERGED_TARGET_S:.2f} × the budget)")
-    # Time ≈ a P² (assembly) + b P³ (dense LU) through the two largest of the family.
-    (p1, t1, _), (p2, t2, _) = family[-2], family[-1]
-    b = max((t2 / p2**2 - t1 / p1**2) / (p2 - p1), 0.0)
-    a = max(t2 / p2**2 - b * p2, 0.0)
-    predicted = a * LARGE_PANELS**2 + b * LARGE_PANELS**3
-    memory = 3 * 8.0 * (LARGE_PANELS / 2) ** 2  # doublet, source and LU half matrices
-    large_met = predicted < LARGE_TARGET_S and memory < MEMORY_BUDGET
-    print(f"  {LARGE_PANELS} panels by the dense path: ≈ {predicted:.0f} s "
-          f"(a P² + b P³ through the two largest) and {memory / 1e9:.1f} GB "
-          f"(three half matrices of {LARGE_PANELS // 2} unknowns): target < {LARGE_TARGET_S:g} s "
-          f"and < {MEMORY_BUDGET / 1e9:g} GB {'met' if large_met else 'MISSED'}")
+    # 40,000 panels: one cold solve in a fresh process, its wall time and peak resident memory.
+    c = LARGE_CHORDWISE
+    start = time.perf_counter()
+    child = subprocess.run([sys.executable, "-c", LARGE_RUN.format(sample=str(CURRENT_SAMPLE),
+                                                                   c=c, mach=mach)],
+                           capture_output=True, text=True, check=True)
+    wall = time.perf_counter() - start
+    panels, solver_kind, assembly, preconditioner, cn = child.stdout.split()
+    peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss * 1024.0
+    large_met = wall < LARGE_TARGET_S and peak < MEMORY_BUDGET
+    print(f"  ({4 * c}, {2 * c}, {c}, {c}): {panels} panels by {solver_kind} in {wall:.1f} s "
+          f"(process start and mesh included; assembly {float(assembly):.1f} s, preconditioner "
+          f"{float(preconditioner):.1f} s), peak resident {peak / 1e9:.2f} GB, "
+          f"C_Nα {float(cn):.4f}: "
+          f"target < {LARGE_TARGET_S:g} s and < {MEMORY_BUDGET / 1e9:g} GB "
+          f"{'met' if large_met else 'MISSED'} ({wall / LARGE_TARGET_S:.2f} × the time, "
+          f"{peak / MEMORY_BUDGET:.2f} × the memory)")
+    # Memory model of the iterative path: the doublet and source half matrices, 2 × 8 B × (P/2)²
+    # = 4 P² B, plus what the rest of a solve holds, read off this run.
+    rest = max(peak - 4.0 * int(panels) ** 2, 0.0)
+    largest = int(((MEMORY_BUDGET - rest) / 4.0) ** 0.5)
+    print(f"  memory model 4·P² B + {rest / 1e9:.2f} GB: 8 GB holds about {largest} panels")
     return 0 if met and large_met else 1
 
 
