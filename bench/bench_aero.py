@@ -93,7 +93,8 @@ def main() -> int:
     status = 0
     for name in names:
         mesh = sections.loads_mesh(vehicle, name)
-        repeats = 3 if mesh.panel_count < 5000 else 2
+        # Best of 9 on the small meshes: their 20–60 ms vary by 3× with the machine's other load.
+        repeats = 9 if mesh.panel_count < 5000 else 2
         best = None
         for _ in range(repeats):
             clear_cache()
