@@ -219,7 +219,8 @@ def synthetic_inputs(stations: int) -> tuple[StationLoads, messages.DecodedBasis
 
 def bench_stream(seconds: float, rate: float = 1.0, record: bool = True,
                  compression: str = "lz4") -> None:
-    rh.isolate_this_process()
+    # This process joins the benchmark's private domain as its children do.
+    os.environ.update(rh.isolated_env())
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from std_msgs.msg import Float64MultiArray
