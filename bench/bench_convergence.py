@@ -26,7 +26,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "test"))
 
-from test_aero_loads import richardson  # noqa: E402
+from test_aero_loads import circulation_lift, richardson  # noqa: E402
 
 from launchdiv_ros.core.aero.mesh import FIN, Resolution  # noqa: E402
 from launchdiv_ros.core.aero.sections import loads_mesh, sectional_slopes  # noqa: E402
@@ -36,16 +36,6 @@ from launchdiv_ros.core.io import load_vehicle  # noqa: E402
 
 VEHICLES = {"sample": ROOT / "config" / "sample_vehicle.yaml",
             "legacy": ROOT / "test" / "data" / "legacy_sample_vehicle.yaml"}
-
-
-def circulation_lift(mesh, mu_normal: np.ndarray, mask: np.ndarray) -> float:
-    """2 Σ |Γ| Δs (m²/rad, on q) of the wake strips shed by the panels in ``mask``: the lift
-    their circulation carries (Kutta–Joukowski), which needs no surface gradient."""
-    upper, lower = np.asarray(mesh.wake_upper), np.asarray(mesh.wake_lower)
-    ends = mesh.vertices[np.asarray(mesh.wake_edges)]
-    width = np.linalg.norm(ends[:, 1] - ends[:, 0], axis=1)
-    shed = mask[upper]
-    return float(2.0 * np.sum(np.abs(mu_normal[upper] - mu_normal[lower])[shed] * width[shed]))
 
 
 def solve(vehicle, resolution: Resolution, mach: float, label: str = "",
@@ -83,11 +73,10 @@ def isolated_wing() -> None:
     circulation lift with the conditions at the θ-midpoints (the mesh's) and at the centroids."""
     for span in (8, 16, 32, 64):
         mesh = thin_wing_mesh("rectangular", 1.0, semispan=2.0, chordwise=12, spanwise=span)
-        everything = np.ones(mesh.panel_count, dtype=bool)
         lifts = []
         for built in (mesh, dataclasses.replace(mesh, collocation=None)):
             flow = solve_flow(built, 0.0, 0.0)
-            lifts.append(circulation_lift(built, flow.unit.mu_normal, everything) / 4.0)
+            lifts.append(circulation_lift(built, flow.unit.mu_normal) / 4.0)
         print(f"isolated wing, span {span:2d}: {mesh.panel_count:5d} panels  C_Lα circulation "
               f"θ-midpoints {lifts[0]:.4f}, centroids {lifts[1]:.4f}", flush=True)
 

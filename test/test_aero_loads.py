@@ -375,14 +375,15 @@ def _vortex_lattice_lift_slope(aspect_ratio: float, rows: int, strips: int) -> f
     return float(2.0 * np.sum(gamma[:, -1] * np.diff(y)) / aspect_ratio)
 
 
-def _circulation_lift(mesh, flow) -> float:
-    """2 Σ |Γ| Δs over the wake strips (m² per rad on q): Kutta–Joukowski, no surface
+def circulation_lift(mesh, mu_normal: np.ndarray, mask: np.ndarray | None = None) -> float:
+    """2 Σ |Γ| Δs (m² per rad, on q) of the wake strips shed by the panels in ``mask`` (all if
+    None): the lift their circulation carries (Kutta–Joukowski), which needs no surface
     gradient."""
     upper, lower = np.asarray(mesh.wake_upper), np.asarray(mesh.wake_lower)
     ends = mesh.vertices[np.asarray(mesh.wake_edges)]
     width = np.linalg.norm(ends[:, 1] - ends[:, 0], axis=1)
-    jump = flow.unit.mu_normal[upper] - flow.unit.mu_normal[lower]
-    return float(2.0 * np.sum(np.abs(jump) * width))
+    shed = np.ones(upper.size, dtype=bool) if mask is None else mask[upper]
+    return float(2.0 * np.sum(np.abs(mu_normal[upper] - mu_normal[lower])[shed] * width[shed]))
 
 
 def test_a_thin_wing_converges_in_span_with_its_conditions_at_the_midpoint_in_theta():
@@ -397,7 +398,8 @@ def test_a_thin_wing_converges_in_span_with_its_conditions_at_the_midpoint_in_th
         mesh = thin_wing_mesh("rectangular", 1.0, semispan=2.0, chordwise=12, spanwise=strips)
         for rule, built in (("theta", mesh),
                             ("centroid", dataclasses.replace(mesh, collocation=None))):
-            lift[rule, strips] = _circulation_lift(built, solve_flow(built, 0.0, 0.0)) / 4.0
+            flow = solve_flow(built, 0.0, 0.0)
+            lift[rule, strips] = circulation_lift(built, flow.unit.mu_normal) / 4.0
     assert abs(lift["theta", 16] / lift["theta", 8] - 1.0) < 3e-3
     assert lift["centroid", 8] / lift["centroid", 16] - 1.0 > 0.02
     lattice = _vortex_lattice_lift_slope(4.0, rows=12, strips=32)

@@ -157,12 +157,6 @@ class PanelMesh:
             object.__setattr__(self, "collocation", points)
 
     @property
-    def control_points(self) -> FloatArray:
-        """Where each panel's boundary condition is imposed (P, 3), m: the centroid unless the
-        mesh sets ``collocation`` (a point on the panel)."""
-        return self.centroids if self.collocation is None else self.collocation
-
-    @property
     def panel_count(self) -> int:
         return int(self.panels.shape[0])
 

@@ -41,6 +41,7 @@ from launchdiv_ros.core.aero.influence import (
     source_exact,
 )
 from launchdiv_ros.core.aero.iterative import BlockJacobi, gmres
+from launchdiv_ros.core.aero.mesh import FIN
 from launchdiv_ros.core.errors import InputError, MeshError, UnsupportedError
 
 if TYPE_CHECKING:
@@ -70,8 +71,6 @@ BASE_COMPONENT = 1
 BASE_STREAM_TUBE = "stream_tube"
 BASE_DOUBLET_ONLY = "doublet_only"
 BASE_MODELS = (BASE_STREAM_TUBE, BASE_DOUBLET_ONLY)
-#: ``PanelMesh.component`` codes from this one on are fins.
-FIN_COMPONENT = 2
 LINEAR_SOLVERS = ("auto", "lu", "gmres")
 #: Unknowns (of the half system) from which ``auto`` solves by GMRES: measured on the sample,
 #: LU and GMRES cost about the same near 6,000 unknowns, and from there LU grows as N³ while
@@ -306,6 +305,7 @@ def _assemble(mesh: PanelMesh, rows: IntArray, base_model: str,
     if compiled:
         return _assemble_compiled(mesh, rows, base_model, images, progress)
     centroids, normals, areas = mesh.centroids, mesh.normals, mesh.areas
+    control = _control_points(mesh)
     corners = mesh.corners
     diameters = _panel_diameters(corners)
     n = centroids.shape[0]
@@ -323,7 +323,7 @@ def _assemble(mesh: PanelMesh, rows: IntArray, base_model: str,
     for start in range(0, rows.size, block):
         chunk = rows[start:start + block]
         m = chunk.size
-        points = _control_points(mesh)[chunk]
+        points = control[chunk]
         doublet, source = influence_block(points, corners, centroids, normals, areas, diameters)
         assert source is not None
         doublet[np.arange(m), chunk] = -0.5  # the control point is just inside its panel
@@ -636,7 +636,7 @@ def factored_system(mesh: PanelMesh, mach: float, *, use_symmetry: bool = True,
     factors = None
     if linear_solver == "gmres" or (linear_solver == "auto" and rows.size >= ITERATIVE_UNKNOWNS):
         component = np.asarray(solved_mesh.component)[rows]
-        groups = np.where(component >= FIN_COMPONENT, component, -1)
+        groups = np.where(component >= FIN, component, -1)
         preconditioner = BlockJacobi.of(matrix, _control_points(solved_mesh)[rows],
                                         groups=groups)
         iterative = (matrix, preconditioner)

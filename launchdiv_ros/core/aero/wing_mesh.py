@@ -73,12 +73,12 @@ def thin_wing_mesh(planform: str, chord: float, *, semispan: float | None = None
     h = 2.0 * thickness_ratio * np.clip(xx - x_le, 0.0, None) * np.clip(chord - xx, 0.0, None) \
         / local_chord * taper
     builder = _Builder()
-    upper = builder.add_points(np.stack([xx, y, h], axis=-1))
-    lower = builder.add_points(np.stack([xx, y, -h], axis=-1))
+    grids = (np.stack([xx, y, h], axis=-1), np.stack([xx, y, -h], axis=-1))
+    upper = builder.add_points(grids[0])
+    lower = builder.add_points(grids[1])
     k, j = np.meshgrid(np.arange(x.size - 1), np.arange(eta.size - 1), indexing="ij")
     # Both tips are free: each strip's condition at its midpoint in θ, η = −cos θ.
     angle = np.arccos(np.clip(-eta, -1.0, 1.0))
-    grids = (np.stack([xx, y, h], axis=-1), np.stack([xx, y, -h], axis=-1))
     up = builder.add_quads(np.stack([upper[k, j], upper[k + 1, j], upper[k + 1, j + 1],
                                      upper[k, j + 1]], axis=-1), 0,
                            tip_collocation(grids[0], k, j, angle))
